@@ -1,0 +1,1 @@
+../../urdf/crs_a465.urdf

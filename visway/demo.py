@@ -1,0 +1,100 @@
+"""The CLI's ``plan`` and ``demo`` bodies: plan, print, write plan.json and figures."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from visway.errors import NoVisiblePlanError
+from visway.figures import save_image_trajectories
+from visway.io.plan_file import write_plan
+from visway.io.scenario import BUILTIN_SCENARIOS, load_scenario
+from visway.planning.plan import Plan
+from visway.planning.planner import PlannerOptions, plan
+from visway.planning.selection import simulate_segment
+from visway.planning.task import Task
+from visway.report import candidate_table, plan_summary
+from visway.trajectory import make_interpolator
+
+__all__ = ["candidate_figure", "run_demo", "run_plan"]
+
+
+def candidate_figure(
+    task: Task, result: Plan | None, path: Path, candidates: tuple[Candidate, ...] | None = None
+) -> Path:
+    """The paper's Fig. 3: image trajectories of every in-limit candidate (2 x 2 grid)."""
+    checker = task.checker()
+    interpolator = make_interpolator(task.interpolation, task.robot)
+    cands = result.candidates if result is not None else (candidates or ())
+    panels = []
+    for c in cands:
+        if not c.within_limits or c.min_margin_px is None:
+            continue
+        traj = simulate_segment(
+            interpolator, np.stack([task.q_initial, c.q]), task.robot.limits, task.camera.fps
+        )
+        pixels, depth = checker.project(traj.q)
+        mark = " (chosen)" if result is not None and c.index == result.chosen_index else ""
+        title = f"IK solution {c.index}: {c.verdict.replace('_', ' ')}{mark}"
+        panels.append((title, pixels, depth, checker.margins(traj.q)))
+    return save_image_trajectories(
+        path, task.camera, panels, f"{task.name}: {task.interpolation} to each in-limit IK solution"
+    )
+
+
+def run_plan(
+    scenario: str,
+    out: Path | None,
+    *,
+    force: bool = False,
+    interpolation: str | None = None,
+    use_waypoints: bool = True,
+) -> int:
+    """Plan one scenario, print the candidate table, write outputs to ``out``."""
+    sc = load_scenario(scenario)
+    task = sc.task
+    if interpolation is not None:
+        task = replace(task, interpolation=interpolation)
+    print(f"== {task.name}: {sc.description}".rstrip(": "))
+    print(
+        f"camera: {task.camera.width}x{task.camera.height} px, fx = {task.camera.fx:.1f} px, "
+        f"FOV {np.degrees(task.camera.horizontal_fov_rad):.1f} x "
+        f"{np.degrees(task.camera.vertical_fov_rad):.1f} deg, border "
+        f"{task.camera.margin_px:g} px, {task.camera.fps:g} fps"
+    )
+    try:
+        result = plan(task, PlannerOptions(use_waypoints=use_waypoints))
+    except NoVisiblePlanError as exc:
+        if isinstance(exc.partial, tuple):
+            print(candidate_table(exc.partial))
+            if out is not None:
+                candidate_figure(task, None, out / f"{task.name}_candidates.png", exc.partial)
+        raise
+    print(candidate_table(result.candidates, result.chosen_index))
+    print(plan_summary(result))
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        written = [write_plan(out / "plan.json", result, task, force=force)]
+        written.append(candidate_figure(task, result, out / "candidates.png"))
+        for path in written:
+            print(f"wrote {path}")
+    return 0
+
+
+def run_demo(out: Path) -> int:
+    """Plan every built-in experiment into ``out/<name>/`` (overwriting earlier demo output)."""
+    code = 0
+    for name in BUILTIN_SCENARIOS:
+        if not _available(name):
+            continue
+        code = max(code, run_plan(name, out / name, force=True))
+        print()
+    return code
+
+
+def _available(name: str) -> bool:
+    from importlib import resources
+
+    return resources.files("visway.data").joinpath(f"{name}.toml").is_file()

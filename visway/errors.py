@@ -1,0 +1,115 @@
+"""The exception hierarchy: every failure a user can cause or meet is a :class:`VisWayError`.
+
+Each subclass carries what was received and what was expected, so that a caller can
+react to the data and a person can read the message.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = [
+    "ConfigurationError",
+    "InterpolationError",
+    "InvalidInputError",
+    "InvalidRotationError",
+    "JointLimitError",
+    "NoVisiblePlanError",
+    "PlanFileError",
+    "RobotModelError",
+    "ScenarioError",
+    "ShapeError",
+    "TargetNotVisibleError",
+    "UnreachablePoseError",
+    "VisWayError",
+]
+
+
+class VisWayError(Exception):
+    """Root of every error visway raises on purpose.
+
+    Attributes:
+        received: The offending value (or a short description of it).
+        expected: What would have been accepted.
+    """
+
+    def __init__(self, message: str, *, received: Any = None, expected: Any = None) -> None:
+        super().__init__(message)
+        self.received = received
+        self.expected = expected
+
+
+class InvalidInputError(VisWayError, ValueError):
+    """A value at the public boundary is out of range, non-finite or of the wrong kind."""
+
+
+class ShapeError(InvalidInputError):
+    """An array has the wrong shape."""
+
+
+class InvalidRotationError(InvalidInputError):
+    """A rotation block is not orthonormal with determinant +1 within tolerance."""
+
+
+class RobotModelError(VisWayError):
+    """The robot model cannot be loaded or lacks what visway needs (a frame, limits)."""
+
+
+class ConfigurationError(InvalidInputError):
+    """A camera, target or planner setting is inconsistent (e.g. border wider than the image)."""
+
+
+class UnreachablePoseError(VisWayError):
+    """No inverse-kinematics solution exists for a requested flange pose."""
+
+
+class JointLimitError(VisWayError):
+    """A joint configuration is outside the robot's position limits."""
+
+
+class TargetNotVisibleError(VisWayError):
+    """The target is not fully visible where the task requires it (start or goal view)."""
+
+
+class InterpolationError(VisWayError):
+    """An interpolator cannot produce the requested motion (a Cartesian line leaves reach)."""
+
+
+class NoVisiblePlanError(VisWayError):
+    """The planner could not find a motion that keeps the target in view.
+
+    Attributes:
+        partial: The best partial result the planner reached, if any.
+        reason: A short machine-readable reason.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        reason: str,
+        partial: Any = None,
+        received: Any = None,
+        expected: Any = None,
+    ) -> None:
+        super().__init__(message, received=received, expected=expected)
+        self.reason = reason
+        self.partial = partial
+
+
+class ScenarioError(InvalidInputError):
+    """A scenario file is malformed: missing or unknown key, wrong type, bad value.
+
+    Attributes:
+        key: Dotted path of the offending key.
+    """
+
+    def __init__(
+        self, message: str, *, key: str, received: Any = None, expected: Any = None
+    ) -> None:
+        super().__init__(f"{key}: {message}", received=received, expected=expected)
+        self.key = key
+
+
+class PlanFileError(InvalidInputError):
+    """A plan file is not a valid ``visway.plan/1`` document."""

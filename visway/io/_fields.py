@@ -1,0 +1,221 @@
+"""Typed field readers for nested dict documents, with errors that name the key."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from visway.errors import ScenarioError, VisWayError
+from visway.geometry import as_transform, rpy_deg, transform_from
+
+__all__ = ["Fields"]
+
+
+class Fields:
+    """Read keys of one table of a document, tracking which were used.
+
+    Args:
+        table: The mapping.
+        path: Dotted path of the table (for messages).
+        error: Exception class raised on problems (a :class:`ScenarioError` subclass).
+    """
+
+    def __init__(self, table: Any, path: str, error: type[ScenarioError] = ScenarioError) -> None:
+        if not isinstance(table, Mapping):
+            raise error(
+                f"must be a table, got {type(table).__name__}",
+                key=path or "<root>",
+                received=table,
+                expected="table",
+            )
+        self.mapping = table
+        self.path = path
+        self.error = error
+        self._used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        """Dotted path of ``name``."""
+        return f"{self.path}.{name}" if self.path else name
+
+    def has(self, name: str) -> bool:
+        """Whether ``name`` is present."""
+        return name in self.mapping
+
+    def raw(self, name: str, default: Any = ..., required: bool = True) -> Any:
+        """The raw value of ``name`` (``default`` when absent and a default is given)."""
+        self._used.add(name)
+        if name not in self.mapping:
+            if default is not ...:
+                return default
+            raise self.error("missing required key", key=self.key(name), expected="present")
+        return self.mapping[name]
+
+    def number(
+        self,
+        name: str,
+        default: Any = ...,
+        *,
+        minimum: float | None = None,
+        exclusive_minimum: float | None = None,
+    ) -> float:
+        """A finite real number, optionally bounded below."""
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(
+                f"must be a number, got {type(value).__name__} {value!r}",
+                key=self.key(name),
+                received=value,
+                expected="number",
+            )
+        out = float(value)
+        if not math.isfinite(out):
+            raise self.error(
+                f"must be finite, got {value!r}",
+                key=self.key(name),
+                received=value,
+                expected="finite number",
+            )
+        if minimum is not None and out < minimum:
+            raise self.error(
+                f"must be >= {minimum}, got {value!r}",
+                key=self.key(name),
+                received=value,
+                expected=f">= {minimum}",
+            )
+        if exclusive_minimum is not None and out <= exclusive_minimum:
+            raise self.error(
+                f"must be > {exclusive_minimum}, got {value!r}",
+                key=self.key(name),
+                received=value,
+                expected=f"> {exclusive_minimum}",
+            )
+        return out
+
+    def integer(self, name: str, default: Any = ..., *, minimum: int = 1) -> int:
+        """An integer >= ``minimum``."""
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.error(
+                f"must be an integer >= {minimum}, got {value!r}",
+                key=self.key(name),
+                received=value,
+                expected=f"integer >= {minimum}",
+            )
+        return int(value)
+
+    def string(self, name: str, default: Any = ..., choices: Iterable[str] | None = None) -> str:
+        """A string, optionally one of ``choices`` (closest suggested)."""
+        value = self.raw(name, default)
+        if not isinstance(value, str):
+            raise self.error(
+                f"must be a string, got {type(value).__name__} {value!r}",
+                key=self.key(name),
+                received=value,
+                expected="string",
+            )
+        if choices is not None:
+            options = sorted(choices)
+            if value not in options:
+                close = difflib.get_close_matches(value, options, n=1)
+                hint = f" (did you mean '{close[0]}'?)" if close else ""
+                raise self.error(
+                    f"'{value}' is not one of {', '.join(options)}{hint}",
+                    key=self.key(name),
+                    received=value,
+                    expected=options,
+                )
+        return value
+
+    def vector(self, name: str, size: int, default: Any = ...) -> NDArray[np.float64]:
+        """A list of ``size`` finite numbers."""
+        value = self.raw(name, default)
+        if (
+            not isinstance(value, list | tuple)
+            or len(value) != size
+            or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value)
+        ):
+            raise self.error(
+                f"must be a list of {size} numbers, got {value!r}",
+                key=self.key(name),
+                received=value,
+                expected=f"{size} numbers",
+            )
+        arr = np.array(value, dtype=np.float64)
+        if not np.all(np.isfinite(arr)):
+            raise self.error(
+                f"must be finite, got {value!r}",
+                key=self.key(name),
+                received=value,
+                expected="finite numbers",
+            )
+        return arr
+
+    def matrix(self, name: str, shape: tuple[int, int]) -> NDArray[np.float64]:
+        """A nested list of finite numbers of the given shape."""
+        value = self.raw(name)
+        try:
+            arr = np.array(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = np.zeros(0)
+        if arr.shape != shape or not np.all(np.isfinite(arr)):
+            raise self.error(
+                f"must be a finite {shape[0]}x{shape[1]} matrix, got {value!r}",
+                key=self.key(name),
+                received=value,
+                expected=f"{shape} numbers",
+            )
+        return arr
+
+    def table(self, name: str) -> Fields:
+        """A required nested table."""
+        return Fields(self.raw(name), self.key(name), self.error)
+
+    def optional_table(self, name: str) -> Fields | None:
+        """A nested table, or None when absent."""
+        if name not in self.mapping:
+            self._used.add(name)
+            return None
+        return self.table(name)
+
+    def pose(self, name: str) -> NDArray[np.float64]:
+        """A pose table: ``matrix`` (4x4) or ``translation_m`` + ``rpy_deg``."""
+        sub = self.table(name)
+        if sub.has("matrix"):
+            mat = sub.matrix("matrix", (4, 4))
+        else:
+            translation = sub.vector("translation_m", 3, [0.0, 0.0, 0.0])
+            rpy = sub.vector("rpy_deg", 3, [0.0, 0.0, 0.0])
+            mat = transform_from(rpy_deg(*rpy), translation)
+        sub.done()
+        try:
+            return as_transform(mat, self.key(name))
+        except VisWayError as exc:
+            raise self.error(
+                str(exc), key=self.key(name), received=mat.tolist(), expected="a rigid transform"
+            ) from exc
+
+    def optional_pose(self, name: str) -> NDArray[np.float64] | None:
+        """Like :meth:`pose`, None when absent."""
+        if name not in self.mapping:
+            self._used.add(name)
+            return None
+        return self.pose(name)
+
+    def done(self) -> None:
+        """Reject keys that were never read, suggesting the closest valid key."""
+        unknown = [k for k in self.mapping if k not in self._used]
+        if unknown:
+            name = unknown[0]
+            close = difflib.get_close_matches(str(name), sorted(self._used), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise self.error(
+                f"unknown key{hint}",
+                key=self.key(str(name)),
+                received=name,
+                expected=sorted(self._used),
+            )

@@ -1,0 +1,135 @@
+"""Plans and candidate verdicts: the values the planner returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from visway.trajectory import Trajectory
+
+__all__ = ["Candidate", "IbvsSummary", "Plan", "Verification"]
+
+FloatArray = NDArray[np.float64]
+
+#: Verdict labels of a candidate.
+VERDICTS = ("out_of_limits", "interpolation_failed", "loses_target", "visible")
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One IK solution of the desired flange pose and what became of it.
+
+    Attributes:
+        index: Position in the IK enumeration.
+        q: (n,) joints [rad].
+        within_limits: Inside the joint position limits.
+        joint_distance: ``||q - q_initial||`` [rad] (eq. 7 objective).
+        visible: The interpolated motion keeps the target in view (False when not simulated).
+        min_margin_px: Smallest margin along the motion [px]; None when not simulated.
+        first_exit_time_s: Time of the first sample that loses the target [s], or None.
+        verdict: One of ``out_of_limits``, ``interpolation_failed``, ``loses_target``,
+            ``visible``.
+        detail: Human-readable reason (e.g. the joints out of limits).
+    """
+
+    index: int
+    q: FloatArray = field(repr=False)
+    within_limits: bool
+    joint_distance: float
+    visible: bool
+    min_margin_px: float | None
+    first_exit_time_s: float | None
+    verdict: str
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class IbvsSummary:
+    """What the virtual IBVS run did (filled when waypoints were needed).
+
+    Attributes:
+        outcome: ``converged``, ``local_minimum``, ``joint_limit``, ``target_lost``,
+            ``diverged`` or ``iteration_cap``.
+        iterations: Iterations run.
+        path_points: Points of the IBVS joint path.
+        min_singular_value: Smallest singular value of the camera Jacobian met.
+        final_pixel_error: RMS pixel error at the end [px].
+        goal_index: Index of the IK candidate the IBVS end snapped to, or None.
+    """
+
+    outcome: str
+    iterations: int
+    path_points: int
+    min_singular_value: float
+    final_pixel_error: float
+    goal_index: int | None = None
+    damping: str = "dls"
+    path: FloatArray | None = field(default=None, repr=False)
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Independent re-check of a plan with the reference implementation.
+
+    Attributes:
+        factor: Sampling rate as a multiple of the camera frame rate.
+        samples: Samples checked.
+        min_margin_px: Smallest margin [px] found.
+        worst_time_s: Time of the smallest margin [s].
+        within_limits: Every sample within joint position limits.
+        within_velocity: Joint speeds within the velocity limits.
+        passed: All of the above hold and min_margin_px >= 0.
+    """
+
+    factor: float
+    samples: int
+    min_margin_px: float
+    worst_time_s: float
+    within_limits: bool
+    within_velocity: bool
+    passed: bool
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A motion to send to the controller, and the evidence that it keeps the target in view.
+
+    Attributes:
+        task_name: Label of the task.
+        interpolation: Interpolation the controller uses between waypoints.
+        waypoints: (M, n) joints [rad], start first, goal last.
+        trajectory: The motion sampled at the camera frame rate.
+        candidates: Verdict for every IK solution of the goal.
+        chosen_index: Candidate used as the goal.
+        visible: The target stays in view at every sample.
+        min_margin_px: Smallest margin along the motion [px].
+        object_in_base: (4, 4) object pose in the base frame.
+        ibvs: Summary of the virtual IBVS run, when waypoints were needed.
+        verification: Re-check at a higher rate, when run.
+    """
+
+    task_name: str
+    interpolation: str
+    waypoints: FloatArray = field(repr=False)
+    trajectory: Trajectory = field(repr=False)
+    candidates: tuple[Candidate, ...] = field(repr=False)
+    chosen_index: int
+    visible: bool
+    min_margin_px: float
+    object_in_base: FloatArray = field(repr=False)
+    ibvs: IbvsSummary | None = None
+    verification: Verification | None = None
+    extra: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def waypoint_count(self) -> int:
+        """Number of waypoints including start and goal."""
+        return int(self.waypoints.shape[0])
+
+    @property
+    def chosen(self) -> Candidate:
+        """The goal candidate."""
+        return next(c for c in self.candidates if c.index == self.chosen_index)

@@ -1,0 +1,112 @@
+"""A planning task: robot, camera, target, start joints and the two object views."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from visway.camera import Camera
+from visway.errors import TargetNotVisibleError
+from visway.geometry import as_transform
+from visway.posechain import PoseChain
+from visway.robot import Robot
+from visway.target import Target
+from visway.trajectory import make_interpolator
+from visway.visibility import VisibilityChecker
+
+__all__ = ["Task", "view_margin"]
+
+FloatArray = NDArray[np.float64]
+
+
+def view_margin(camera: Camera, target: Target, object_in_camera: FloatArray) -> float:
+    """Margin [px] of the target seen with the object at ``object_in_camera`` (4, 4).
+
+    ``-inf`` when a vertex is not in front of the camera.
+    """
+    pts = target.vertices_in(object_in_camera)
+    if np.any(pts[:, 2] <= camera.near_m):
+        return -np.inf
+    pix = camera.project(pts)
+    m = camera.margin_px
+    return float(
+        np.min(
+            np.minimum.reduce(
+                [
+                    pix[:, 0] - m,
+                    camera.width - m - pix[:, 0],
+                    pix[:, 1] - m,
+                    camera.height - m - pix[:, 1],
+                ]
+            )
+        )
+    )
+
+
+@dataclass(frozen=True)
+class Task:
+    """Everything one plan needs. Validated on construction.
+
+    Attributes:
+        robot: The robot with its camera mount.
+        camera: The camera (intrinsics, fps, forbidden border).
+        target: The target's boxes in the object frame.
+        q_initial: (n,) start joints [rad], within limits.
+        object_in_camera_initial: (4, 4) object pose seen in the initial image, (cHo)_initial.
+        object_in_camera_desired: (4, 4) object pose in the reference image, (cHo)_desired.
+        interpolation: Name of the controller's interpolation (see
+            :data:`visway.trajectory.INTERPOLATION_NAMES`).
+        name: A label for reports.
+
+    Raises:
+        InvalidInputError: Bad shapes, values or interpolation name.
+        JointLimitError: ``q_initial`` outside the limits.
+        TargetNotVisibleError: The target is not fully visible in the initial or desired view.
+    """
+
+    robot: Robot
+    camera: Camera
+    target: Target
+    q_initial: FloatArray = field(repr=False)
+    object_in_camera_initial: FloatArray = field(repr=False)
+    object_in_camera_desired: FloatArray = field(repr=False)
+    interpolation: str = "joint_linear"
+    name: str = "task"
+
+    def __post_init__(self) -> None:
+        q0 = self.robot.joints(self.q_initial, "q_initial")
+        self.robot.limits.require_within(q0, "q_initial")
+        q0.setflags(write=False)
+        object.__setattr__(self, "q_initial", q0)
+        for attr in ("object_in_camera_initial", "object_in_camera_desired"):
+            pose = as_transform(getattr(self, attr), attr)
+            pose.setflags(write=False)
+            object.__setattr__(self, attr, pose)
+        make_interpolator(self.interpolation, self.robot)  # validates the name
+        for label, attr in (
+            ("initial", "object_in_camera_initial"),
+            ("desired", "object_in_camera_desired"),
+        ):
+            margin = view_margin(self.camera, self.target, getattr(self, attr))
+            if not margin >= 0:
+                raise TargetNotVisibleError(
+                    f"the target is not fully visible in the {label} view: margin "
+                    f"{margin:.1f} px (a vertex is outside the image minus the "
+                    f"{self.camera.margin_px:g} px border, or behind the camera)",
+                    received={"view": label, "margin_px": margin},
+                    expected="margin >= 0 px",
+                )
+
+    def pose_chain(self) -> PoseChain:
+        """Eqs. (1)-(5) for this task."""
+        return PoseChain.compute(
+            self.robot, self.q_initial, self.object_in_camera_initial, self.object_in_camera_desired
+        )
+
+    def checker(self) -> VisibilityChecker:
+        """A visibility checker for this task's target in the base frame."""
+        return VisibilityChecker(
+            self.robot, self.camera, self.target, self.pose_chain().object_in_base
+        )

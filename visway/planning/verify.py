@@ -1,0 +1,78 @@
+"""Independent re-verification of a motion with the plain reference implementation."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from visway.camera import Camera
+from visway.errors import InvalidInputError
+from visway.planning.plan import Verification
+from visway.robot import Robot
+from visway.trajectory import Interpolator
+from visway.visibility import reference_margins
+
+__all__ = ["verify_motion"]
+
+FloatArray = NDArray[np.float64]
+
+#: Relative slack on the velocity limits when checking sampled finite differences.
+VELOCITY_TOLERANCE = 1e-6
+
+
+def verify_motion(
+    robot: Robot,
+    camera: Camera,
+    points_in_base: FloatArray,
+    interpolator: Interpolator,
+    waypoints: FloatArray,
+    factor: float = 10.0,
+) -> Verification:
+    """Re-sample the motion through ``waypoints`` at ``factor`` x the frame rate and check it.
+
+    Uses :func:`visway.visibility.reference_margins` (Pinocchio FK per sample, NumPy
+    projection), not the Numba kernel.
+
+    Args:
+        robot: The robot with its camera mount.
+        camera: The camera.
+        points_in_base: (P, 3) target vertices in the base frame [m].
+        interpolator: The controller's interpolation.
+        waypoints: (M, n) joints [rad].
+        factor: Sampling rate multiple of ``camera.fps`` (>= 1).
+
+    Returns:
+        The verification record.
+
+    Raises:
+        InvalidInputError: ``factor`` is not a finite number >= 1.
+    """
+    if not (np.isfinite(factor) and factor >= 1.0):
+        raise InvalidInputError(
+            f"verification factor must be >= 1, got {factor!r}", received=factor, expected=">= 1"
+        )
+    traj = interpolator.sample(
+        np.asarray(waypoints, dtype=np.float64), robot.limits, camera.fps * factor
+    )
+    margins = reference_margins(robot, camera, points_in_base, traj.q)
+    worst = int(np.argmin(margins))
+    within = robot.limits.within(traj.q)
+    dt = np.diff(traj.t)
+    dq = np.abs(np.diff(traj.q, axis=0))
+    moving = dt > 1e-12
+    speed_ok = bool(
+        np.all(
+            dq[moving]
+            <= robot.limits.velocity * dt[moving, None] * (1 + VELOCITY_TOLERANCE) + 1e-12
+        )
+    )
+    min_margin = float(margins[worst])
+    return Verification(
+        factor=float(factor),
+        samples=int(traj.q.shape[0]),
+        min_margin_px=min_margin,
+        worst_time_s=float(traj.t[worst]),
+        within_limits=within,
+        within_velocity=speed_ok,
+        passed=bool(min_margin >= 0 and within and speed_ok),
+    )

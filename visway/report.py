@@ -1,0 +1,65 @@
+"""Plain-text reports of plans for the terminal."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from visway.planning.plan import Candidate, Plan
+
+__all__ = ["candidate_table", "plan_summary"]
+
+
+def _fmt(value: float | None, spec: str) -> str:
+    if value is None:
+        return "-"
+    if not math.isfinite(value):
+        return "behind" if value < 0 else "inf"
+    return format(value, spec)
+
+
+def candidate_table(candidates: tuple[Candidate, ...], chosen: int | None = None) -> str:
+    """A fixed-width table of IK candidates and their verdicts."""
+    header = (
+        f"{'#':>2}  {'q [deg]':<44} {'limits':<7} {'visible':<8} {'exit [s]':>8} "
+        f"{'margin [px]':>11} {'dist [rad]':>10}  verdict"
+    )
+    lines = [header, "-" * len(header)]
+    for c in candidates:
+        q = " ".join(f"{v:7.1f}" for v in np.degrees(c.q))
+        mark = " <- chosen" if c.index == chosen else ""
+        lines.append(
+            f"{c.index:>2}  {q:<44} {'ok' if c.within_limits else 'OUT':<7} "
+            f"{('yes' if c.visible else 'no') if c.min_margin_px is not None else '-':<8} "
+            f"{_fmt(c.first_exit_time_s, '8.2f'):>8} {_fmt(c.min_margin_px, '11.1f'):>11} "
+            f"{c.joint_distance:10.3f}  {c.verdict}{mark}"
+        )
+    return "\n".join(lines)
+
+
+def plan_summary(plan: Plan) -> str:
+    """A few lines describing the chosen motion."""
+    lines = [
+        f"plan '{plan.task_name}': {plan.interpolation}, {plan.waypoint_count} waypoints, "
+        f"{plan.trajectory.q.shape[0]} samples over {plan.trajectory.duration:.2f} s",
+        f"  visible: {'yes' if plan.visible else 'no'}, min margin "
+        f"{_fmt(plan.min_margin_px, '.1f')} px",
+    ]
+    if plan.ibvs is not None:
+        ib = plan.ibvs
+        lines.append(
+            f"  virtual IBVS: {ib.outcome} after {ib.iterations} iterations, "
+            f"{ib.path_points} path points, min singular value {ib.min_singular_value:.4f}, "
+            f"final error {ib.final_pixel_error:.3f} px"
+        )
+        lines.append(
+            f"  data reduction: {ib.path_points} IBVS points -> {plan.waypoint_count} waypoints"
+        )
+    if plan.verification is not None:
+        v = plan.verification
+        lines.append(
+            f"  re-check at {v.factor:g}x frame rate ({v.samples} samples, reference FK): "
+            f"{'passed' if v.passed else 'FAILED'}, min margin {_fmt(v.min_margin_px, '.1f')} px"
+        )
+    return "\n".join(lines)

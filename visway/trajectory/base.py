@@ -1,0 +1,464 @@
+"""Common interface of the joint-space interpolators and the sampled :class:`Trajectory`.
+
+A robot controller receives sparse waypoints and interpolates between them itself; the
+interpolators here reproduce that interpolation as a continuous-time curve ``q(t)`` and
+sample it at the camera frame rate.
+
+Sampling rule (shared by every interpolator through :class:`PiecewiseInterpolator`):
+segment ``j`` (waypoint ``j`` -> ``j + 1``) starts at the global time ``T_j`` (the sum
+of the previous segment durations) and is sampled on its own local grid
+``T_j + k / fps`` for ``k = 0, 1, ...`` while ``k / fps < D_j`` (``D_j`` its duration;
+grid points closer than ``1e-13`` s to the segment end are dropped, they would duplicate
+the next waypoint). The final sample is the exact final time ``T`` with the last
+waypoint. Hence every waypoint is a sample (``q[waypoint_indices[j]] == waypoints[j]``
+exactly), consecutive samples are at most ``1 / fps`` (+1e-13 s) apart, the grid
+restarts at each waypoint, and the samples at ``fps`` are a subset (up to rounding of
+``k / fps``) of the samples at ``10 * fps``. A segment between two identical waypoints
+has duration 0 and contributes no sample: both waypoints share one sample index.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from numbers import Real
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from visway.errors import InterpolationError, InvalidInputError, ShapeError
+from visway.limits import JointLimits
+
+__all__ = [
+    "MAX_SAMPLES",
+    "FloatArray",
+    "IntArray",
+    "Interpolator",
+    "PiecewiseInterpolator",
+    "SegmentPlan",
+    "Trajectory",
+    "validate_fps",
+    "validate_times",
+    "validate_waypoints",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Upper bound on the number of samples of one trajectory (guards against absurd requests).
+MAX_SAMPLES = 10_000_000
+
+#: Grid points closer than this to a segment end [s] are dropped (they duplicate the waypoint).
+_TIME_EPS = 1e-13
+
+#: Tolerance [s] accepted on query times just outside ``[0, duration]`` (clipped).
+_TIME_QUERY_TOLERANCE = 1e-9
+
+
+def _readonly(arr: NDArray[np.generic]) -> None:
+    arr.setflags(write=False)
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A joint trajectory sampled in time. Arrays are copied and made read-only.
+
+    Attributes:
+        t: Sample times [s], shape (N,), non-decreasing, ``t[0] == 0``.
+        q: Joint values [rad], shape (N, n).
+        waypoint_indices: Shape (M,) int: the sample index at which each waypoint is
+            reached, non-decreasing, first 0 and last ``N - 1``.
+        interpolation: Name of the interpolator that produced the samples.
+
+    Raises:
+        ShapeError: Inconsistent array shapes.
+        InvalidInputError: Non-finite values, ``t`` not starting at 0 or decreasing,
+            bad waypoint indices.
+    """
+
+    t: FloatArray
+    q: FloatArray
+    waypoint_indices: IntArray
+    interpolation: str
+
+    def __post_init__(self) -> None:
+        t = np.array(self.t, dtype=np.float64)
+        q = np.array(self.q, dtype=np.float64)
+        raw_idx = np.array(self.waypoint_indices)
+        if t.ndim != 1 or t.shape[0] < 1:
+            raise ShapeError(
+                f"trajectory t must have shape (N,) with N >= 1, got {t.shape}",
+                received=t.shape,
+                expected="(N,), N >= 1",
+            )
+        n_samples = t.shape[0]
+        if q.ndim != 2 or q.shape[0] != n_samples or q.shape[1] < 1:
+            raise ShapeError(
+                f"trajectory q must have shape ({n_samples}, n), got {q.shape}",
+                received=q.shape,
+                expected=(n_samples, "n"),
+            )
+        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
+            raise InvalidInputError(
+                "trajectory t and q must be finite", received="non-finite", expected="finite"
+            )
+        if t[0] != 0.0 or np.any(np.diff(t) < 0.0):
+            raise InvalidInputError(
+                "trajectory t must start at 0 and be non-decreasing",
+                received={"t0": float(t[0]), "min_step": float(np.min(np.diff(t), initial=0.0))},
+                expected="t[0] == 0 and diff(t) >= 0",
+            )
+        if raw_idx.ndim != 1 or raw_idx.shape[0] < 1:
+            raise ShapeError(
+                f"waypoint_indices must have shape (M,) with M >= 1, got {raw_idx.shape}",
+                received=raw_idx.shape,
+                expected="(M,), M >= 1",
+            )
+        if not np.issubdtype(raw_idx.dtype, np.integer):
+            raise InvalidInputError(
+                f"waypoint_indices must be integers, got dtype {raw_idx.dtype}",
+                received=str(raw_idx.dtype),
+                expected="integer dtype",
+            )
+        idx = raw_idx.astype(np.int64)
+        if idx[0] != 0 or idx[-1] != n_samples - 1 or np.any(np.diff(idx) < 0):
+            raise InvalidInputError(
+                "waypoint_indices must be non-decreasing from 0 to N - 1",
+                received=idx.tolist(),
+                expected=f"non-decreasing, first 0, last {n_samples - 1}",
+            )
+        if not isinstance(self.interpolation, str):
+            raise InvalidInputError(
+                "interpolation must be a string",
+                received=repr(self.interpolation),
+                expected="str",
+            )
+        for name, arr in (("t", t), ("q", q), ("waypoint_indices", idx)):
+            _readonly(arr)
+            object.__setattr__(self, name, arr)
+
+    @property
+    def duration(self) -> float:
+        """Total duration [s] (the last sample time)."""
+        return float(self.t[-1])
+
+    @property
+    def dof(self) -> int:
+        """Number of joints n."""
+        return int(self.q.shape[1])
+
+    @property
+    def waypoint_times(self) -> FloatArray:
+        """Times [s] at which the waypoints are reached, shape (M,)."""
+        out: FloatArray = self.t[self.waypoint_indices]
+        return out
+
+
+@runtime_checkable
+class Interpolator(Protocol):
+    """What every interpolator offers: a name, sampling at a frame rate, and evaluation.
+
+    ``sample`` at any positive ``fps`` samples the same continuous-time curve, and
+    ``position`` evaluates that curve at arbitrary times.
+    """
+
+    @property
+    def name(self) -> str:
+        """Registry name of the interpolation (e.g. ``"joint_linear"``)."""
+        ...
+
+    def sample(self, waypoints: ArrayLike, limits: JointLimits, fps: float) -> Trajectory:
+        """Interpolate the waypoints and sample the motion at ``fps``.
+
+        Args:
+            waypoints: Joint waypoints [rad], shape (M, n), M >= 2, n == ``limits.dof``.
+            limits: Joint limits; velocity [rad/s] and acceleration [rad/s^2] are used.
+            fps: Sampling rate [1/s], finite and > 0.
+
+        Returns:
+            The sampled :class:`Trajectory`.
+        """
+        ...
+
+    def position(self, waypoints: ArrayLike, limits: JointLimits, times: ArrayLike) -> FloatArray:
+        """Evaluate the interpolated motion at arbitrary times.
+
+        Args:
+            waypoints: Joint waypoints [rad], shape (M, n).
+            limits: Joint limits.
+            times: Query times [s], shape (K,), within ``[0, duration]``.
+
+        Returns:
+            Joint values [rad], shape (K, n).
+        """
+        ...
+
+
+class SegmentPlan(Protocol):
+    """The continuous-time motion an interpolator plans through validated waypoints."""
+
+    @property
+    def durations(self) -> FloatArray:
+        """Duration [s] of each segment, shape (M - 1,), finite and >= 0."""
+        ...
+
+    def evaluate(self, segment: int, local_times: FloatArray) -> FloatArray:
+        """Joint values [rad], shape (K, n), inside one segment.
+
+        Args:
+            segment: Segment index ``j`` (waypoint ``j`` -> ``j + 1``).
+            local_times: Times [s] since the segment start, shape (K,), sorted ascending,
+                in ``(0, durations[j]]`` (may exceed it by rounding; clip).
+        """
+        ...
+
+
+def validate_waypoints(waypoints: ArrayLike, limits: JointLimits) -> FloatArray:
+    """Check and convert waypoints.
+
+    Args:
+        waypoints: Array-like of shape (M, n) [rad], M >= 2, n == ``limits.dof``.
+        limits: The joint limits the waypoints must match in size.
+
+    Returns:
+        A float64 copy of shape (M, n).
+
+    Raises:
+        InvalidInputError: Non-numeric or non-finite values, or ``limits`` is not a
+            :class:`JointLimits`.
+        ShapeError: Wrong shape.
+    """
+    if not isinstance(limits, JointLimits):
+        raise InvalidInputError(
+            f"limits must be a JointLimits, got {type(limits).__name__}",
+            received=type(limits).__name__,
+            expected="JointLimits",
+        )
+    try:
+        arr = np.array(waypoints, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            "waypoints must be a numeric (M, n) array",
+            received=repr(waypoints)[:200],
+            expected="numbers",
+        ) from exc
+    expected = ("M >= 2", limits.dof)
+    if arr.ndim != 2 or arr.shape[0] < 2 or arr.shape[1] != limits.dof:
+        raise ShapeError(
+            f"waypoints must have shape (M >= 2, {limits.dof}), got {arr.shape}",
+            received=arr.shape,
+            expected=expected,
+        )
+    if not np.all(np.isfinite(arr)):
+        bad = [int(i) for i in np.flatnonzero(~np.all(np.isfinite(arr), axis=1))]
+        raise InvalidInputError(
+            f"waypoints must be finite; rows {bad} are not",
+            received=arr.tolist(),
+            expected="finite values",
+        )
+    return arr
+
+
+def validate_fps(fps: float) -> float:
+    """Check a sampling rate [1/s]: a real number, finite and > 0."""
+    if isinstance(fps, bool) or not isinstance(fps, Real):
+        raise InvalidInputError(
+            f"fps must be a real number, got {fps!r}", received=repr(fps), expected="float > 0"
+        )
+    value = float(fps)
+    if not math.isfinite(value) or value <= 0.0:
+        raise InvalidInputError(
+            f"fps must be finite and > 0, got {value}", received=value, expected="finite > 0"
+        )
+    return value
+
+
+def validate_times(times: ArrayLike, duration: float) -> FloatArray:
+    """Check query times [s]: shape (K,), finite, within ``[0, duration]``.
+
+    Times outside by less than 1e-9 s are clipped.
+
+    Raises:
+        InvalidInputError: Non-numeric, non-finite or out-of-range times.
+        ShapeError: Not one-dimensional.
+    """
+    try:
+        arr = np.array(times, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            "times must be numeric", received=repr(times)[:200], expected="numbers"
+        ) from exc
+    if arr.ndim != 1:
+        raise ShapeError(
+            f"times must have shape (K,), got {arr.shape}", received=arr.shape, expected="(K,)"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError("times must be finite", received=arr.tolist(), expected="finite")
+    if arr.size and (
+        arr.min() < -_TIME_QUERY_TOLERANCE or arr.max() > duration + _TIME_QUERY_TOLERANCE
+    ):
+        raise InvalidInputError(
+            f"times must lie in [0, {duration}] s, got [{arr.min()}, {arr.max()}]",
+            received=(float(arr.min()), float(arr.max())),
+            expected=(0.0, duration),
+        )
+    out: FloatArray = np.clip(arr, 0.0, duration)
+    return out
+
+
+def _segment_starts(durations: FloatArray) -> FloatArray:
+    """Start time of each waypoint (M,), accumulated sequentially (monotone rounding)."""
+    starts = np.empty(durations.shape[0] + 1)
+    acc = 0.0
+    starts[0] = 0.0
+    for j, d in enumerate(durations.tolist()):
+        acc = acc + d
+        starts[j + 1] = acc
+    return starts
+
+
+class PiecewiseInterpolator(ABC):
+    """Base of the interpolators: a :class:`SegmentPlan` plus the shared sampling rule.
+
+    Subclasses set ``name`` and implement :meth:`plan`; :meth:`sample` and
+    :meth:`position` validate the inputs and evaluate the plan.
+    """
+
+    name: str
+
+    @abstractmethod
+    def plan(self, waypoints: FloatArray, limits: JointLimits) -> SegmentPlan:
+        """Plan the continuous-time motion through already validated waypoints.
+
+        Args:
+            waypoints: Joint waypoints [rad], shape (M, n), finite, M >= 2.
+            limits: Joint limits matching n.
+
+        Returns:
+            The segment durations and an evaluator of the motion inside each segment.
+        """
+
+    def _checked_plan(self, wp: FloatArray, limits: JointLimits) -> tuple[SegmentPlan, FloatArray]:
+        plan = self.plan(wp, limits)
+        durations = np.asarray(plan.durations, dtype=np.float64)
+        if durations.shape != (wp.shape[0] - 1,) or not np.all(np.isfinite(durations)):
+            raise InterpolationError(
+                f"{self.name}: the segment durations are not finite "
+                "(waypoints or limits too extreme)",
+                received=durations.tolist(),
+                expected=f"{wp.shape[0] - 1} finite durations >= 0",
+            )
+        if np.any(durations < 0.0):
+            raise InterpolationError(
+                f"{self.name}: negative segment duration",
+                received=durations.tolist(),
+                expected=">= 0",
+            )
+        return plan, durations
+
+    def sample(self, waypoints: ArrayLike, limits: JointLimits, fps: float) -> Trajectory:
+        """Interpolate the waypoints and sample the motion (see the module sampling rule).
+
+        Args:
+            waypoints: Joint waypoints [rad], shape (M, n), M >= 2, n == ``limits.dof``.
+            limits: Joint limits; velocity [rad/s] and acceleration [rad/s^2] are used.
+            fps: Sampling rate [1/s], finite and > 0.
+
+        Returns:
+            The sampled :class:`Trajectory`; ``q[waypoint_indices] == waypoints`` exactly.
+
+        Raises:
+            ShapeError: Waypoints of the wrong shape.
+            InvalidInputError: Non-finite waypoints, bad ``fps``.
+            InterpolationError: The motion cannot be produced (or needs more than
+                :data:`MAX_SAMPLES` samples).
+        """
+        wp = validate_waypoints(waypoints, limits)
+        rate = validate_fps(fps)
+        plan, durations = self._checked_plan(wp, limits)
+        starts = _segment_starts(durations)
+        n_way = wp.shape[0]
+        wp_idx = np.empty(n_way, dtype=np.int64)
+        t_parts: list[FloatArray] = []
+        q_parts: list[FloatArray] = []
+        count = 0
+        for j in range(n_way - 1):
+            wp_idx[j] = count
+            dur = float(durations[j])
+            if dur == 0.0:
+                if np.array_equal(wp[j], wp[j + 1]):
+                    continue
+                local = np.zeros(1)
+            else:
+                n_grid = math.ceil(dur * rate) + 1
+                if count + n_grid > MAX_SAMPLES:
+                    raise InterpolationError(
+                        f"{self.name}: the trajectory needs more than {MAX_SAMPLES} samples "
+                        f"(duration {starts[-1]:.6g} s at {rate:g} fps)",
+                        received=float(starts[-1]),
+                        expected=f"at most {MAX_SAMPLES} samples",
+                    )
+                grid = np.arange(n_grid) / rate
+                keep = grid < dur - _TIME_EPS
+                keep[0] = True
+                local = grid[keep]
+            q_seg = np.empty((local.shape[0], wp.shape[1]))
+            q_seg[0] = wp[j]
+            if local.shape[0] > 1:
+                q_seg[1:] = plan.evaluate(j, local[1:])
+            t_parts.append(starts[j] + local)
+            q_parts.append(q_seg)
+            count += local.shape[0]
+        wp_idx[n_way - 1] = count
+        t_parts.append(np.array([starts[-1]]))
+        q_parts.append(wp[-1:].copy())
+        return Trajectory(
+            t=np.concatenate(t_parts),
+            q=np.concatenate(q_parts, axis=0),
+            waypoint_indices=wp_idx,
+            interpolation=self.name,
+        )
+
+    def duration(self, waypoints: ArrayLike, limits: JointLimits) -> float:
+        """Total duration [s] of the motion through the waypoints (independent of fps)."""
+        wp = validate_waypoints(waypoints, limits)
+        _, durations = self._checked_plan(wp, limits)
+        return float(_segment_starts(durations)[-1])
+
+    def position(self, waypoints: ArrayLike, limits: JointLimits, times: ArrayLike) -> FloatArray:
+        """Evaluate the same continuous-time motion as :meth:`sample` at arbitrary times.
+
+        Args:
+            waypoints: Joint waypoints [rad], shape (M, n), M >= 2, n == ``limits.dof``.
+            limits: Joint limits.
+            times: Query times [s], shape (K,), any order, within ``[0, duration]``.
+
+        Returns:
+            Joint values [rad], shape (K, n); exactly the waypoint at waypoint times.
+
+        Raises:
+            ShapeError: Waypoints or times of the wrong shape.
+            InvalidInputError: Non-finite inputs or times out of range.
+            InterpolationError: The motion cannot be produced.
+        """
+        wp = validate_waypoints(waypoints, limits)
+        plan, durations = self._checked_plan(wp, limits)
+        starts = _segment_starts(durations)
+        total = float(starts[-1])
+        tq = validate_times(times, total)
+        n_way = wp.shape[0]
+        out = np.empty((tq.shape[0], wp.shape[1]))
+        seg = np.clip(np.searchsorted(starts[:-1], tq, side="right") - 1, 0, n_way - 2)
+        local = tq - starts[seg]
+        at_end = tq >= total
+        at_start = ~at_end & (local <= 0.0)
+        out[at_end] = wp[-1]
+        out[at_start] = wp[seg[at_start]]
+        inside = ~(at_end | at_start)
+        for j in np.unique(seg[inside]).tolist():
+            rows = np.flatnonzero(inside & (seg == j))
+            order = np.argsort(local[rows], kind="stable")
+            out[rows[order]] = plan.evaluate(int(j), local[rows[order]])
+        return out

@@ -1,0 +1,63 @@
+"""Simultaneous joint-space linear interpolation at constant velocity."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from visway.limits import JointLimits
+from visway.trajectory.base import FloatArray, PiecewiseInterpolator
+
+__all__ = ["JointLinearInterpolator", "LinearSegmentPlan", "joint_linear_durations"]
+
+
+def joint_linear_durations(waypoints: FloatArray, limits: JointLimits) -> FloatArray:
+    """Duration [s] of each segment at the slowest joint's full speed.
+
+    Args:
+        waypoints: Joint waypoints [rad], shape (M, n).
+        limits: Joint limits; ``velocity`` (n,) [rad/s] is used.
+
+    Returns:
+        ``max_i |q[j+1, i] - q[j, i]| / vmax_i`` per segment, shape (M - 1,).
+    """
+    dq = np.abs(np.diff(waypoints, axis=0))
+    out: FloatArray = np.max(dq / limits.velocity, axis=1)
+    return out
+
+
+@dataclass(frozen=True)
+class LinearSegmentPlan:
+    """Straight joint-space segments ``q0 + (q1 - q0) * s(t / D)``, here with ``s(u) = u``.
+
+    Attributes:
+        waypoints: Joint waypoints [rad], shape (M, n).
+        durations: Segment durations [s], shape (M - 1,).
+    """
+
+    waypoints: FloatArray
+    durations: FloatArray
+
+    def evaluate(self, segment: int, local_times: FloatArray) -> FloatArray:
+        """Joint values [rad] (K, n) at ``local_times`` (K,) [s] into ``segment``."""
+        q0 = self.waypoints[segment]
+        dq = self.waypoints[segment + 1] - q0
+        u = np.clip(local_times / self.durations[segment], 0.0, 1.0)
+        out: FloatArray = q0 + u[:, None] * dq
+        return out
+
+
+class JointLinearInterpolator(PiecewiseInterpolator):
+    """All joints start and stop together and move at constant velocity along each segment.
+
+    The segment duration is set by the joint needing the longest time at its velocity
+    limit (``max_i |dq_i| / vmax_i``); acceleration limits are ignored, as controllers of
+    this kind treat the motion as constant-velocity (the velocity jumps at waypoints).
+    """
+
+    name = "joint_linear"
+
+    def plan(self, waypoints: FloatArray, limits: JointLimits) -> LinearSegmentPlan:
+        """Constant-velocity straight segments; see :class:`LinearSegmentPlan`."""
+        return LinearSegmentPlan(waypoints, joint_linear_durations(waypoints, limits))

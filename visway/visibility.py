@@ -1,0 +1,184 @@
+"""Visibility of a target along a sampled joint trajectory.
+
+:class:`VisibilityChecker` wraps the Numba kernels of :mod:`visway._kernels` behind typed
+methods. :func:`reference_margins` and :func:`reference_projection` are the plain
+NumPy/Pinocchio twins: slow, obvious, and what ``visway check`` trusts.
+
+Margin of a sample: the smallest signed distance [px] of any vertex to the forbidden
+border, ``min(u - m, W - m - u, v - m, H - m - v)``; ``-inf`` when a vertex is not in front
+of the camera (depth <= ``camera.near_m``). The target is visible at a sample iff its
+margin is >= 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from visway import _kernels
+from visway.camera import Camera
+from visway.errors import ShapeError
+from visway.geometry import as_transform
+from visway.robot import Robot
+from visway.target import Target
+
+__all__ = [
+    "VisibilityChecker",
+    "VisibilityReport",
+    "reference_margins",
+    "reference_projection",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class VisibilityReport:
+    """Verdict for one sampled trajectory.
+
+    Attributes:
+        margins_px: (N,) per-sample margin [px] (``-inf`` when a vertex is behind).
+        visible: True iff every sample has margin >= 0.
+        min_margin_px: The smallest margin [px].
+        worst_index: Sample index of the smallest margin.
+        first_exit_index: First sample with margin < 0, or None.
+    """
+
+    margins_px: FloatArray = field(repr=False)
+    visible: bool
+    min_margin_px: float
+    worst_index: int
+    first_exit_index: int | None
+
+    @classmethod
+    def from_margins(cls, margins: FloatArray) -> VisibilityReport:
+        """Summarise (N,) per-sample margins [px]."""
+        margins = np.asarray(margins, dtype=np.float64)
+        margins.setflags(write=False)
+        worst = int(np.argmin(margins))
+        bad = np.flatnonzero(~(margins >= 0.0))
+        return cls(
+            margins_px=margins,
+            visible=bad.size == 0,
+            min_margin_px=float(margins[worst]),
+            worst_index=worst,
+            first_exit_index=int(bad[0]) if bad.size else None,
+        )
+
+
+class VisibilityChecker:
+    """Fast visibility tests of one target seen by one robot-mounted camera.
+
+    Args:
+        robot: The robot (its chain and camera mount are captured now).
+        camera: The camera.
+        target: The target.
+        object_in_base: (4, 4) object pose in the robot base frame.
+    """
+
+    def __init__(self, robot: Robot, camera: Camera, target: Target, object_in_base: Any) -> None:
+        self.robot = robot
+        self.camera = camera
+        self.target = target
+        self.object_in_base = as_transform(object_in_base, "object_in_base")
+        self.points_in_base = np.ascontiguousarray(target.vertices_in(self.object_in_base))
+        chain = robot.chain
+        self._chain = (chain.placements, chain.axes, chain.joint_types, chain.tip)
+        cam = camera
+        self._intr = (cam.fx, cam.fy, cam.cx, cam.cy)
+        self._box = (float(cam.width), float(cam.height), cam.margin_px, cam.near_m)
+
+    def _q(self, q: Any) -> FloatArray:
+        arr = np.ascontiguousarray(q, dtype=np.float64)
+        if arr.ndim == 1:
+            arr = arr[None, :]
+        if arr.ndim != 2 or arr.shape[1] != self.robot.dof:
+            raise ShapeError(
+                f"joint trajectory must have shape (N, {self.robot.dof}), got {arr.shape}",
+                received=arr.shape,
+                expected=("N", self.robot.dof),
+            )
+        return arr
+
+    def margins(self, q: Any) -> FloatArray:
+        """Per-sample margins (N,) [px] for joint samples ``q`` (N, n) [rad]."""
+        out: FloatArray = _kernels.margins_along(
+            *self._chain, self._q(q), self.points_in_base, *self._intr, *self._box
+        )
+        return out
+
+    def margins_batch(self, q: Any) -> FloatArray:
+        """Margins (B, N) [px] for a batch of trajectories (B, N, n), in parallel threads."""
+        arr = np.ascontiguousarray(q, dtype=np.float64)
+        if arr.ndim != 3 or arr.shape[2] != self.robot.dof:
+            raise ShapeError(
+                f"trajectory batch must have shape (B, N, {self.robot.dof}), got {arr.shape}",
+                received=arr.shape,
+                expected=("B", "N", self.robot.dof),
+            )
+        out: FloatArray = _kernels.margins_batch(
+            *self._chain, arr, self.points_in_base, *self._intr, *self._box
+        )
+        return out
+
+    def report(self, q: Any) -> VisibilityReport:
+        """Visibility verdict for joint samples ``q`` (N, n) [rad]."""
+        return VisibilityReport.from_margins(self.margins(q))
+
+    def margin_at(self, q: Any) -> float:
+        """Margin [px] at one configuration ``q`` (n,)."""
+        return float(self.margins(q)[0])
+
+    def project(self, q: Any) -> tuple[FloatArray, FloatArray]:
+        """Pixels (N, P, 2) and depths (N, P) [m] of every vertex along ``q`` (N, n)."""
+        pixels, depth = _kernels.project_along(
+            *self._chain, self._q(q), self.points_in_base, *self._intr
+        )
+        return pixels, depth
+
+    def camera_poses(self, q: Any) -> FloatArray:
+        """Camera poses in the base frame (N, 4, 4) along ``q`` (N, n)."""
+        out: FloatArray = _kernels.camera_poses(*self._chain, self._q(q))
+        return out
+
+
+def reference_projection(
+    robot: Robot, camera: Camera, points_in_base: FloatArray, q: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Plain Pinocchio + NumPy projection: pixels (N, P, 2) and depths (N, P) [m].
+
+    One ``pinocchio.framesForwardKinematics`` per sample; the camera pose is the flange
+    frame times the mount.
+    """
+    model = robot.model
+    data = model.createData()
+    fid = model.getFrameId(robot.flange_frame)
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    pixels = np.empty((q.shape[0], points_in_base.shape[0], 2))
+    depth = np.empty((q.shape[0], points_in_base.shape[0]))
+    for k, qk in enumerate(q):
+        pin.framesForwardKinematics(model, data, qk)
+        camera_in_base = data.oMf[fid].homogeneous @ robot.camera_in_flange
+        rot, pos = camera_in_base[:3, :3], camera_in_base[:3, 3]
+        pts = (points_in_base - pos) @ rot
+        depth[k] = pts[:, 2]
+        pixels[k] = camera.project(pts)
+    return pixels, depth
+
+
+def reference_margins(
+    robot: Robot, camera: Camera, points_in_base: FloatArray, q: FloatArray
+) -> FloatArray:
+    """Plain twin of :meth:`VisibilityChecker.margins`: per-sample margins (N,) [px]."""
+    pixels, depth = reference_projection(robot, camera, points_in_base, q)
+    m = camera.margin_px
+    u, v = pixels[..., 0], pixels[..., 1]
+    per_vertex = np.minimum.reduce([u - m, camera.width - m - u, v - m, camera.height - m - v])
+    out: FloatArray = per_vertex.min(axis=1)
+    out[np.any(depth <= camera.near_m, axis=1)] = -math.inf
+    return out
