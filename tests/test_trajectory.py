@@ -110,11 +110,12 @@ def segments(tr: Trajectory) -> list[tuple[int, np.ndarray]]:
 def check_straight(tr: Trajectory, wp: np.ndarray) -> None:
     for j, rows in segments(tr):
         q0, dq = wp[j], wp[j + 1] - wp[j]
-        norm2 = float(dq @ dq)
-        if norm2 == 0.0:
+        if np.array_equal(wp[j], wp[j + 1]):
             np.testing.assert_array_equal(rows, np.broadcast_to(q0, rows.shape))
             continue
-        s = (rows - q0) @ dq / norm2
+        scale = float(np.max(np.abs(dq)))  # avoids underflow of dq @ dq for tiny segments
+        unit = dq / scale
+        s = (rows - q0) @ unit / (unit @ unit) / scale
         assert np.all(s >= -1e-12) and np.all(s <= 1.0 + 1e-12)
         assert np.all(np.diff(s) >= -1e-12)  # monotone progress along the segment
         np.testing.assert_allclose(rows, q0 + s[:, None] * dq, rtol=0, atol=1e-12)
@@ -512,16 +513,27 @@ def test_bad_limits_type() -> None:
         make_interpolator("quintic").sample(WAYPOINTS, "limits", 30.0)  # type: ignore[arg-type]
 
 
+def traj(t: Any, q: Any, idx: Any) -> Trajectory:
+    return Trajectory(
+        t=np.array(t), q=np.array(q), waypoint_indices=np.array(idx), interpolation="x"
+    )
+
+
 def test_trajectory_validation() -> None:
-    good = Trajectory(t=[0.0, 0.5], q=[[0.0], [1.0]], waypoint_indices=[0, 1], interpolation="x")
+    good = traj([0.0, 0.5], [[0.0], [1.0]], [0, 1])
     assert good.duration == 0.5 and good.dof == 1
+    np.testing.assert_array_equal(good.waypoint_times, [0.0, 0.5])
     with pytest.raises(ShapeError):
-        Trajectory(t=[0.0, 0.5], q=[[0.0]], waypoint_indices=[0, 1], interpolation="x")
+        traj([0.0, 0.5], [[0.0]], [0, 1])
     with pytest.raises(InvalidInputError):
-        Trajectory(t=[0.1, 0.5], q=[[0.0], [1.0]], waypoint_indices=[0, 1], interpolation="x")
+        traj([0.1, 0.5], [[0.0], [1.0]], [0, 1])
     with pytest.raises(InvalidInputError):
-        Trajectory(t=[0.0, 0.5], q=[[0.0], [1.0]], waypoint_indices=[0, 0], interpolation="x")
+        traj([0.0, -0.5], [[0.0], [1.0]], [0, 1])
     with pytest.raises(InvalidInputError):
-        Trajectory(t=[0.0, 0.5], q=[[0.0], [1.0]], waypoint_indices=[0.0, 1.0], interpolation="x")
+        traj([0.0, 0.5], [[0.0], [1.0]], [0, 0])
+    with pytest.raises(InvalidInputError):
+        traj([0.0, 0.5], [[0.0], [1.0]], [0.0, 1.0])
+    with pytest.raises(InvalidInputError):
+        traj([0.0, 0.5], [[0.0], [np.nan]], [0, 1])
     with pytest.raises(ValueError):
         good.q[0, 0] = 2.0

@@ -236,3 +236,191 @@ def camera_jacobian(placements, axes, types, tip, q):
     J = np.empty((6, n))
     _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
     return J
+
+
+# ----------------------------------------------------------------------------- virtual IBVS
+IBVS_RUNNING = -1
+IBVS_CONVERGED = 0
+IBVS_LOCAL_MINIMUM = 1
+IBVS_JOINT_LIMIT = 2
+IBVS_TARGET_LOST = 3
+IBVS_DIVERGED = 4
+IBVS_ITERATION_CAP = 5
+
+
+@njit(cache=True)
+def dls_inverse(J, epsilon, damping_max, use_dls):
+    """Damped least-squares inverse (Chiaverini & Siciliano) and the smallest singular value.
+
+    Damping ``mu^2 = (1 - (s_min / epsilon)^2) * damping_max^2`` when ``s_min < epsilon``,
+    zero otherwise. With ``use_dls`` False: the plain pseudo-inverse (cut at 1e-12).
+    """
+    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    s_min = S[S.shape[0] - 1]
+    mu2 = 0.0
+    if use_dls and s_min < epsilon:
+        ratio = s_min / epsilon
+        mu2 = (1.0 - ratio * ratio) * damping_max * damping_max
+    k = S.shape[0]
+    inv = np.zeros((J.shape[1], J.shape[0]))
+    for i in range(k):
+        s = S[i]
+        if mu2 > 0.0:
+            f = s / (s * s + mu2)
+        elif s > 1e-12:
+            f = 1.0 / s
+        else:
+            f = 0.0
+        for r in range(J.shape[1]):
+            vr = Vt[i, r] * f
+            for c in range(J.shape[0]):
+                inv[r, c] += vr * U[c, i]
+    return inv, s_min
+
+
+@njit(cache=True)
+def ibvs_run(
+    placements,
+    axes,
+    types,
+    tip,
+    q0,
+    points,
+    target_xy,
+    desired_R,
+    desired_p,
+    gain,
+    dt,
+    max_iterations,
+    lower,
+    upper,
+    epsilon,
+    damping_max,
+    use_dls,
+    fx,
+    fy,
+    cx,
+    cy,
+    width,
+    height,
+    margin,
+    near,
+    tol_px,
+    tol_position,
+    tol_rotation,
+    stall_window,
+    stall_ratio,
+    diverge_ratio,
+):
+    """Virtual IBVS (eqs. 8-12) integrated in joint space.
+
+    Returns (path (K, n), pixel_rms (K,), sigma_min (K,), status, iterations).
+    """
+    n = placements.shape[0]
+    P = points.shape[0]
+    path = np.empty((max_iterations + 1, n))
+    rms = np.empty(max_iterations + 1)
+    sig = np.empty(max_iterations + 1)
+    q = q0.copy()
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    tmp = np.empty((3, 3))
+    frames_R = np.empty((n, 3, 3))
+    frames_p = np.empty((n, 3))
+    J = np.empty((6, n))
+    L = np.empty((2 * P, 6))
+    e = np.empty(2 * P)
+    status = IBVS_ITERATION_CAP
+    k = 0
+    initial_rms = 0.0
+    for k in range(max_iterations + 1):
+        for i in range(n):
+            path[k, i] = q[i]
+        _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+        worst = np.inf
+        err2 = 0.0
+        behind = False
+        for j in range(P):
+            dx = points[j, 0] - p[0]
+            dy = points[j, 1] - p[1]
+            dz = points[j, 2] - p[2]
+            X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
+            Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
+            Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+            if near >= Z:
+                behind = True
+                Z = near
+            x = X / Z
+            y = Y / Z
+            u = fx * x + cx
+            v = fy * y + cy
+            m = min(u - margin, width - margin - u, v - margin, height - margin - v)
+            worst = min(worst, m)
+            ex = x - target_xy[j, 0]
+            ey = y - target_xy[j, 1]
+            e[2 * j] = ex
+            e[2 * j + 1] = ey
+            err2 += (ex * fx) ** 2 + (ey * fy) ** 2
+            L[2 * j, 0] = -1.0 / Z
+            L[2 * j, 1] = 0.0
+            L[2 * j, 2] = x / Z
+            L[2 * j, 3] = x * y
+            L[2 * j, 4] = -(1.0 + x * x)
+            L[2 * j, 5] = y
+            L[2 * j + 1, 0] = 0.0
+            L[2 * j + 1, 1] = -1.0 / Z
+            L[2 * j + 1, 2] = y / Z
+            L[2 * j + 1, 3] = 1.0 + y * y
+            L[2 * j + 1, 4] = -x * y
+            L[2 * j + 1, 5] = -x
+        rms[k] = np.sqrt(err2 / P)
+        Jinv, s_min = dls_inverse(J, epsilon, damping_max, use_dls)
+        sig[k] = s_min
+        if k == 0:
+            initial_rms = rms[0]
+        if not np.isfinite(rms[k]) or rms[k] > diverge_ratio * max(initial_rms, 1.0):
+            status = IBVS_DIVERGED
+            break
+        if behind or worst < 0.0:
+            status = IBVS_TARGET_LOST
+            break
+        out = False
+        for i in range(n):
+            if q[i] < lower[i] or q[i] > upper[i]:
+                out = True
+        if out:
+            status = IBVS_JOINT_LIMIT
+            break
+        if rms[k] < tol_px:
+            # camera pose error against the desired pose
+            perr = np.sqrt(
+                (p[0] - desired_p[0]) ** 2 + (p[1] - desired_p[1]) ** 2 + (p[2] - desired_p[2]) ** 2
+            )
+            tr = 0.0
+            for r in range(3):
+                for c in range(3):
+                    tr += R[r, c] * desired_R[r, c]
+            cos = min(1.0, max(-1.0, (tr - 1.0) / 2.0))
+            if perr < tol_position and np.arccos(cos) < tol_rotation:
+                status = IBVS_CONVERGED
+                break
+            status = IBVS_LOCAL_MINIMUM
+            break
+        if k >= stall_window and rms[k] > stall_ratio * rms[k - stall_window]:
+            status = IBVS_LOCAL_MINIMUM
+            break
+        if k == max_iterations:
+            status = IBVS_ITERATION_CAP
+            break
+        # camera twist v = -gain * L^+ e, via normal equations (L has full column rank)
+        A = L.T @ L
+        b = L.T @ e
+        v = np.linalg.solve(A, b)
+        for i in range(6):
+            v[i] = -gain * v[i]
+        for i in range(n):
+            acc = 0.0
+            for c in range(6):
+                acc += Jinv[i, c] * v[c]
+            q[i] += dt * acc
+    return path[: k + 1].copy(), rms[: k + 1].copy(), sig[: k + 1].copy(), status, k

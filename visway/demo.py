@@ -11,7 +11,7 @@ from visway.errors import NoVisiblePlanError
 from visway.figures import save_image_trajectories
 from visway.io.plan_file import write_plan
 from visway.io.scenario import BUILTIN_SCENARIOS, load_scenario
-from visway.planning.plan import Plan
+from visway.planning.plan import Candidate, Plan
 from visway.planning.planner import PlannerOptions, plan
 from visway.planning.selection import simulate_segment
 from visway.planning.task import Task

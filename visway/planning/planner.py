@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from visway.errors import InvalidInputError, NoVisiblePlanError
-from visway.planning.plan import Candidate, Plan
+from visway.planning.plan import Candidate, Plan, Verification
 from visway.planning.selection import evaluate_candidates
 from visway.planning.task import Task
 from visway.planning.verify import verify_motion
-from visway.trajectory import make_interpolator
+from visway.planning.waypoints import WaypointOptions, plan_with_waypoints
+from visway.trajectory import Interpolator, make_interpolator
+from visway.visibility import VisibilityChecker
 
 __all__ = ["PlannerOptions", "plan"]
 
@@ -25,10 +27,12 @@ class PlannerOptions:
             multiple of the frame rate (>= 1); ``None`` skips the re-check.
         use_waypoints: When no IK solution keeps the target in view, search for waypoints
             with virtual IBVS (otherwise raise :class:`NoVisiblePlanError`).
+        waypoints: Settings of the waypoint search and its IBVS run.
     """
 
     verify_factor: float | None = 10.0
     use_waypoints: bool = True
+    waypoints: WaypointOptions = field(default_factory=WaypointOptions)
 
     def __post_init__(self) -> None:
         if self.verify_factor is not None and not (
@@ -41,9 +45,40 @@ class PlannerOptions:
             )
 
 
-def _best_visible(candidates: tuple[Candidate, ...]) -> Candidate | None:
-    visible = [c for c in candidates if c.visible]
-    return min(visible, key=lambda c: c.joint_distance) if visible else None
+def _verified_choice(
+    task: Task,
+    candidates: tuple[Candidate, ...],
+    interpolator: Interpolator,
+    checker: VisibilityChecker,
+    factor: float | None,
+) -> tuple[Candidate | None, Verification | None, tuple[Candidate, ...]]:
+    """The nearest visible candidate that also passes the re-check between frames.
+
+    Candidates visible at the frame rate but not between frames are re-labelled.
+    """
+    visible = sorted((c for c in candidates if c.visible), key=lambda c: c.joint_distance)
+    if factor is None:
+        return (visible[0] if visible else None), None, candidates
+    updated = list(candidates)
+    for cand in visible:
+        check = verify_motion(
+            task.robot,
+            task.camera,
+            checker.points_in_base,
+            interpolator,
+            np.stack([task.q_initial, cand.q]),
+            factor,
+        )
+        if check.passed:
+            return cand, check, tuple(updated)
+        updated[updated.index(cand)] = replace(
+            cand,
+            visible=False,
+            verdict="loses_target",
+            detail=f"loses the target between frames (min margin {check.min_margin_px:.2f} px "
+            f"at {factor:g}x the frame rate)",
+        )
+    return None, None, tuple(updated)
 
 
 def plan(task: Task, options: PlannerOptions | None = None) -> Plan:
@@ -59,7 +94,7 @@ def plan(task: Task, options: PlannerOptions | None = None) -> Plan:
     Raises:
         UnreachablePoseError: The desired flange pose has no IK solution.
         NoVisiblePlanError: No motion keeping the target in view was found; ``partial``
-            holds the candidates.
+            holds the candidates (or the IBVS run when that failed).
     """
     options = options or PlannerOptions()
     robot, camera = task.robot, task.camera
@@ -70,45 +105,35 @@ def plan(task: Task, options: PlannerOptions | None = None) -> Plan:
     candidates, trajectories = evaluate_candidates(
         task.q_initial, solutions, robot.limits, interpolator, checker, camera.fps
     )
-    best = _best_visible(candidates)
-    if best is None:
-        in_limits = [c for c in candidates if c.within_limits]
-        if True:  # waypoint search (virtual IBVS) lands in the next change
-            reason = "no_candidate_in_limits" if not in_limits else "all_candidates_lose_target"
-            raise NoVisiblePlanError(
-                f"none of the {len(candidates)} IK solutions keeps the target in view "
-                f"({len(in_limits)} within joint limits)",
-                reason=reason,
-                partial=candidates,
-                received=[c.verdict for c in candidates],
-                expected="at least one visible candidate",
-            )
-    traj = trajectories[best.index]
-    waypoints = np.stack([task.q_initial, best.q])
-    verification = None
-    if options.verify_factor is not None:
-        verification = verify_motion(
-            robot, camera, checker.points_in_base, interpolator, waypoints, options.verify_factor
+    chosen, verification, candidates = _verified_choice(
+        task, candidates, interpolator, checker, options.verify_factor
+    )
+    if chosen is not None:
+        return Plan(
+            task_name=task.name,
+            interpolation=task.interpolation,
+            waypoints=np.stack([task.q_initial, chosen.q]),
+            trajectory=trajectories[chosen.index],
+            candidates=candidates,
+            chosen_index=chosen.index,
+            visible=True,
+            min_margin_px=float(
+                chosen.min_margin_px if chosen.min_margin_px is not None else np.nan
+            ),
+            object_in_base=chain.object_in_base,
+            verification=verification,
         )
-        if not verification.passed:
-            raise NoVisiblePlanError(
-                "the chosen motion failed the independent re-check at "
-                f"{options.verify_factor:g}x the frame rate (min margin "
-                f"{verification.min_margin_px:.2f} px at t = {verification.worst_time_s:.3f} s)",
-                reason="verification_failed",
-                partial=candidates,
-                received=verification,
-                expected="min margin >= 0 between frames",
-            )
-    return Plan(
-        task_name=task.name,
-        interpolation=task.interpolation,
-        waypoints=waypoints,
-        trajectory=traj,
-        candidates=candidates,
-        chosen_index=best.index,
-        visible=True,
-        min_margin_px=float(best.min_margin_px if best.min_margin_px is not None else np.nan),
-        object_in_base=chain.object_in_base,
-        verification=verification,
+    in_limits = [c for c in candidates if c.within_limits]
+    if not options.use_waypoints or not in_limits:
+        reason = "no_candidate_in_limits" if not in_limits else "all_candidates_lose_target"
+        raise NoVisiblePlanError(
+            f"none of the {len(candidates)} IK solutions keeps the target in view "
+            f"({len(in_limits)} within joint limits)",
+            reason=reason,
+            partial=candidates,
+            received=[c.verdict for c in candidates],
+            expected="at least one visible candidate",
+        )
+    return plan_with_waypoints(
+        task, candidates, interpolator, checker, options.verify_factor, options.waypoints
     )

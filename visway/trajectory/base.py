@@ -11,7 +11,8 @@ of the previous segment durations) and is sampled on its own local grid
 grid points closer than ``1e-13`` s to the segment end are dropped, they would duplicate
 the next waypoint). The final sample is the exact final time ``T`` with the last
 waypoint. Hence every waypoint is a sample (``q[waypoint_indices[j]] == waypoints[j]``
-exactly), consecutive samples are at most ``1 / fps`` (+1e-13 s) apart, the grid
+exactly), consecutive samples are at most ``1 / fps`` apart (+1e-13 s, plus the
+resolution of float64 times for very long motions: ~1e-11 s at 1e5 s), the grid
 restarts at each waypoint, and the samples at ``fps`` are a subset (up to rounding of
 ``k / fps``) of the samples at ``10 * fps``. A segment between two identical waypoints
 has duration 0 and contributes no sample: both waypoints share one sample index.

@@ -70,6 +70,9 @@ class CartesianSegmentPlan:
         fine_fractions: Per segment, the fine-grid fractions along the line, (S + 1,).
         fine_q: Per segment, the tracked IK solution at each fine fraction, (S + 1, n)
             (first row the start waypoint).
+        interpolator: The interpolator whose IK tracking and options are used.
+        limits: The joint limits (position limits are checked while tracking).
+        lines: Per segment, the flange line, or ``None`` for identical waypoints.
     """
 
     waypoints: FloatArray
@@ -101,7 +104,7 @@ class CartesianSegmentPlan:
         prev_f = 0.0
         prev_q = self.waypoints[segment]
         for k, t in enumerate(local_times.tolist()):
-            f = min(max(t / dur, 0.0), 1.0)
+            f = min(max(t / dur, 0.0), 1.0) if dur > 0.0 else 1.0
             fine_k = int(np.searchsorted(fractions, f, side="right") - 1)
             if fractions[fine_k] > prev_f:
                 prev_f, prev_q = float(fractions[fine_k]), fine_q[fine_k]
@@ -140,6 +143,13 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
 
     Raises:
         InvalidInputError: Bad options or a ``kinematics`` without the two methods.
+
+    Sampling raises :class:`~visway.errors.InterpolationError` whose ``received`` is a
+    dict with ``segment`` (0-based), ``fraction`` (along the line, in [0, 1]) and
+    ``reason``: ``"unreachable"`` (IK fails: the line leaves the workspace),
+    ``"branch_change"`` (nearest solution jumps by more than ``jump_threshold``),
+    ``"joint_limits"``, ``"other_branch"`` (the next waypoint is on another IK branch
+    than the end of the line) or ``"full_turn"`` (it differs by a multiple of 2 pi).
     """
 
     name = "cartesian_linear"

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from visway.errors import InterpolationError
 from visway.limits import JointLimits
 from visway.trajectory.base import FloatArray, PiecewiseInterpolator
 from visway.trajectory.joint_linear import joint_linear_durations
@@ -117,7 +119,13 @@ class HermiteInterpolator(PiecewiseInterpolator):
 
     With two waypoints this is the cubic with zero end velocities. Note: the spline may
     overshoot the waypoints between them (position limits are not checked), and one very
-    short segment between long ones forces a large stretch of the whole motion.
+    short segment between long ones forces a large stretch of the whole motion (the
+    tangents at its ends come from the neighbours, so the short segment needs a large
+    acceleration): e.g. a 1e-9 rad segment between 1 rad ones stretches a few-second
+    motion to about a day.
+
+    Raises:
+        InterpolationError: (from :meth:`plan`) the needed stretch is not finite.
     """
 
     name = "hermite"
@@ -126,8 +134,16 @@ class HermiteInterpolator(PiecewiseInterpolator):
         """Spline through the waypoints with the uniform stretch applied."""
         durations = joint_linear_durations(waypoints, limits)
         tangents = catmull_rom_tangents(waypoints, durations)
-        speed, accel = hermite_peaks(waypoints, durations, tangents)
-        ratio_v = float(np.max(speed / limits.velocity, initial=0.0))
-        ratio_a = float(np.max(accel / limits.acceleration, initial=0.0))
-        stretch = max(1.0, ratio_v, float(np.sqrt(ratio_a)))
+        with np.errstate(over="ignore"):
+            speed, accel = hermite_peaks(waypoints, durations, tangents)
+            ratio_v = float(np.max(speed / limits.velocity, initial=0.0))
+            ratio_a = float(np.max(accel / limits.acceleration, initial=0.0))
+        stretch = max(1.0, ratio_v, math.sqrt(ratio_a))
+        if not math.isfinite(stretch):
+            raise InterpolationError(
+                "hermite: a segment is too short for its neighbours' tangents; the uniform "
+                "time stretch needed to respect the acceleration limits is not finite",
+                received=durations.tolist(),
+                expected="segments long enough for a finite stretch",
+            )
         return HermiteSegmentPlan(waypoints, durations * stretch, tangents / stretch)

@@ -1,0 +1,295 @@
+"""Sparse waypoints on a virtual IBVS path (Section V.D, eq. 13), applied recursively.
+
+The IBVS path is only a guide: waypoints are taken on it and the robot's own
+interpolation runs between them. Every segment whose interpolated motion loses the
+target is split again at a point of its own part of the path, until the whole motion
+keeps the target in view or the depth limit is reached.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from visway.errors import InterpolationError, InvalidInputError, NoVisiblePlanError
+from visway.planning.ibvs import IbvsOptions, IbvsResult, desired_normalised_points, run_ibvs
+from visway.planning.plan import Candidate, IbvsSummary, Plan
+from visway.planning.task import Task
+from visway.planning.verify import verify_motion
+from visway.trajectory import Interpolator, Trajectory
+from visway.visibility import VisibilityChecker, VisibilityReport
+
+__all__ = [
+    "WAYPOINT_RULES",
+    "WaypointOptions",
+    "half_distance_index",
+    "min_condition_index",
+    "plan_with_waypoints",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Waypoint selection criteria: eq. (13), or the best-conditioned Jacobian on the segment.
+WAYPOINT_RULES = ("half_distance", "min_condition")
+
+
+@dataclass(frozen=True)
+class WaypointOptions:
+    """Settings of the waypoint recursion.
+
+    Attributes:
+        rule: ``half_distance`` (eq. 13, backwards search) or ``min_condition`` (the path
+            point of the segment's middle half with the largest smallest singular value).
+        max_depth: Maximum number of splitting rounds.
+        snap_tolerance_rad: Largest joint distance [rad] between the IBVS end and the IK
+            solution it is snapped to.
+        ibvs: Settings of the virtual IBVS run.
+    """
+
+    rule: str = "half_distance"
+    max_depth: int = 8
+    snap_tolerance_rad: float = 0.02
+    ibvs: IbvsOptions = field(default_factory=IbvsOptions)
+
+    def __post_init__(self) -> None:
+        if self.rule not in WAYPOINT_RULES:
+            raise InvalidInputError(
+                f"waypoint rule must be one of {', '.join(WAYPOINT_RULES)}, got {self.rule!r}",
+                received=self.rule,
+                expected=WAYPOINT_RULES,
+            )
+        if (
+            isinstance(self.max_depth, bool)
+            or not isinstance(self.max_depth, int)
+            or (self.max_depth < 1)
+        ):
+            raise InvalidInputError(
+                f"max_depth must be an integer >= 1, got {self.max_depth!r}",
+                received=self.max_depth,
+                expected="integer >= 1",
+            )
+        if not (np.isfinite(self.snap_tolerance_rad) and self.snap_tolerance_rad > 0):
+            raise InvalidInputError(
+                "snap_tolerance_rad must be > 0", received=self.snap_tolerance_rad, expected="> 0"
+            )
+
+
+def half_distance_index(path: FloatArray, start: int, end: int) -> int:
+    """Eq. (13): the backwards search for the half joint-distance point.
+
+    Searching backwards from ``end``, the first path index whose joint distance from
+    ``path[start]`` is at most half the start-to-end distance.
+
+    Args:
+        path: (K, n) joint path [rad].
+        start: Index of the segment start.
+        end: Index of the segment end (> start).
+
+    Returns:
+        An index strictly between ``start`` and ``end`` when one exists, else ``start``.
+    """
+    half = 0.5 * float(np.linalg.norm(path[end] - path[start]))
+    distances = np.linalg.norm(path[start + 1 : end] - path[start], axis=1)
+    hits = np.flatnonzero(distances <= half)
+    return int(start + 1 + hits[-1]) if hits.size else start
+
+
+def min_condition_index(sigma_min: FloatArray, start: int, end: int) -> int:
+    """The alternative criterion of Section V.D: the best-conditioned path point.
+
+    The index in the middle half of ``(start, end)`` with the largest smallest singular
+    value of the camera Jacobian.
+    """
+    lo = start + max(1, (end - start) // 4)
+    hi = end - max(1, (end - start) // 4)
+    if hi <= lo:
+        return start
+    return int(lo + np.argmax(sigma_min[lo:hi]))
+
+
+def _snap_goal(
+    path_end: FloatArray, candidates: tuple[Candidate, ...], tolerance: float
+) -> Candidate | None:
+    in_limits = [c for c in candidates if c.within_limits]
+    if not in_limits:
+        return None
+    best = min(in_limits, key=lambda c: float(np.max(np.abs(c.q - path_end))))
+    return best if float(np.max(np.abs(best.q - path_end))) <= tolerance else None
+
+
+def _segment_failures(traj: Trajectory, report: VisibilityReport) -> list[int]:
+    """Indices j of segments (waypoint j -> j + 1) with a sample that loses the target."""
+    bad = np.flatnonzero(~(report.margins_px >= 0))
+    idx = traj.waypoint_indices
+    segments = set()
+    for s in bad:
+        j = int(np.searchsorted(idx, s, side="right")) - 1
+        segments.add(min(max(j, 0), len(idx) - 2))
+    return sorted(segments)
+
+
+def plan_with_waypoints(
+    task: Task,
+    candidates: tuple[Candidate, ...],
+    interpolator: Interpolator,
+    checker: VisibilityChecker,
+    verify_factor: float | None,
+    options: WaypointOptions | None = None,
+) -> Plan:
+    """Find sparse waypoints on a virtual IBVS path that keep the target in view.
+
+    Args:
+        task: The task.
+        candidates: Verdicts of the goal's IK solutions (none visible).
+        interpolator: The controller's interpolation.
+        checker: Visibility checker of the task.
+        verify_factor: Re-check factor for the final motion (None skips it).
+        options: Recursion settings.
+
+    Returns:
+        The plan (``plan.visible`` True, ``plan.ibvs`` filled).
+
+    Raises:
+        NoVisiblePlanError: IBVS did not converge, the goal could not be snapped, or the
+            recursion hit its depth limit; ``partial`` holds what was reached.
+    """
+    opts = options or WaypointOptions()
+    robot, camera = task.robot, task.camera
+    chain = task.pose_chain()
+    target_xy = desired_normalised_points(camera, task.target, task.object_in_camera_desired)
+    ibvs = run_ibvs(
+        robot,
+        camera,
+        checker.points_in_base,
+        target_xy,
+        chain.camera_in_base_desired,
+        task.q_initial,
+        opts.ibvs,
+    )
+    if not ibvs.converged:
+        raise NoVisiblePlanError(
+            f"virtual IBVS did not converge: {ibvs.outcome} at iteration {ibvs.iterations} "
+            f"(pixel error {ibvs.pixel_rms[-1]:.2f} px)",
+            reason=f"ibvs_{ibvs.outcome}",
+            partial=ibvs,
+            received=ibvs.outcome,
+            expected="converged",
+        )
+    goal = _snap_goal(ibvs.path[-1], candidates, opts.snap_tolerance_rad)
+    if goal is None:
+        raise NoVisiblePlanError(
+            "the IBVS end point matches no in-limit IK solution of the goal",
+            reason="goal_snap_failed",
+            partial=ibvs,
+            received=ibvs.path[-1].tolist(),
+            expected=f"within {opts.snap_tolerance_rad} rad of an IK solution",
+        )
+    path = np.array(ibvs.path)
+    path[-1] = goal.q  # goal snapping: the last waypoint is the exact IK solution
+    last = path.shape[0] - 1
+    indices = [0, last]
+    check_fps = camera.fps * (verify_factor or 1.0)
+    for _depth in range(opts.max_depth + 1):
+        waypoints = path[indices]
+        try:
+            traj = interpolator.sample(waypoints, robot.limits, camera.fps)
+            # judge segments on the dense grid the final re-check uses
+            dense = interpolator.sample(waypoints, robot.limits, check_fps)
+            report = checker.report(traj.q)
+            failing = _segment_failures(dense, checker.report(dense.q))
+            if not robot.limits.within(dense.q):
+                failing = list(range(len(indices) - 1))
+        except InterpolationError:
+            traj, report, failing = None, None, list(range(len(indices) - 1))
+        if traj is not None and report is not None and not failing:
+            return _finish(
+                task,
+                candidates,
+                interpolator,
+                checker,
+                verify_factor,
+                ibvs,
+                goal,
+                waypoints,
+                traj,
+                report,
+            )
+        if _depth == opts.max_depth:
+            break
+        new_indices = list(indices)
+        for j in failing:
+            start, end = indices[j], indices[j + 1]
+            if opts.rule == "half_distance":
+                k = half_distance_index(path, start, end)
+            else:
+                k = min_condition_index(np.asarray(ibvs.sigma_min), start, end)
+            if start < k < end:
+                new_indices.append(k)
+        new_indices = sorted(set(new_indices))
+        if new_indices == indices:
+            break
+        indices = new_indices
+    raise NoVisiblePlanError(
+        f"the waypoint recursion stopped after {len(indices) - 2} waypoints without a visible "
+        f"motion (depth limit {opts.max_depth})",
+        reason="recursion_limit",
+        partial={"ibvs": ibvs, "waypoints": path[indices]},
+        received=len(indices) - 2,
+        expected="a visible motion",
+    )
+
+
+def _finish(
+    task: Task,
+    candidates: tuple[Candidate, ...],
+    interpolator: Interpolator,
+    checker: VisibilityChecker,
+    verify_factor: float | None,
+    ibvs: IbvsResult,
+    goal: Candidate,
+    waypoints: FloatArray,
+    traj: Trajectory,
+    report: VisibilityReport,
+) -> Plan:
+    robot = task.robot
+    for q in waypoints:
+        robot.limits.require_within(q, "waypoint")
+    verification = None
+    if verify_factor is not None:
+        verification = verify_motion(
+            robot, task.camera, checker.points_in_base, interpolator, waypoints, verify_factor
+        )
+        if not verification.passed:
+            raise NoVisiblePlanError(
+                f"the waypoint motion failed the re-check at {verify_factor:g}x the frame rate "
+                f"(min margin {verification.min_margin_px:.2f} px)",
+                reason="verification_failed",
+                partial={"waypoints": waypoints},
+                received=verification,
+                expected="min margin >= 0 between frames",
+            )
+    summary = IbvsSummary(
+        outcome=ibvs.outcome,
+        iterations=ibvs.iterations,
+        path_points=int(ibvs.path.shape[0]),
+        min_singular_value=ibvs.min_singular_value,
+        final_pixel_error=float(ibvs.pixel_rms[-1]),
+        goal_index=goal.index,
+        damping=ibvs.damping,
+        path=ibvs.path,
+    )
+    return Plan(
+        task_name=task.name,
+        interpolation=task.interpolation,
+        waypoints=waypoints,
+        trajectory=traj,
+        candidates=candidates,
+        chosen_index=goal.index,
+        visible=True,
+        min_margin_px=report.min_margin_px,
+        object_in_base=checker.object_in_base,
+        ibvs=summary,
+        verification=verification,
+    )
