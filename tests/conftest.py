@@ -1,0 +1,64 @@
+"""Shared fixtures: a hand-made task on the A465 that needs waypoints, and builders."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from visway.camera import xc_hr70
+from visway.geometry import inverse
+from visway.planning.task import Task
+from visway.robot import Robot
+from visway.target import Target
+
+
+def look_at(camera_position, target, roll_deg: float = 0.0, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """Camera pose (4, 4) at ``camera_position`` with its z axis towards ``target``."""
+    z = np.asarray(target, float) - np.asarray(camera_position, float)
+    z /= np.linalg.norm(z)
+    x = np.cross(z, up)
+    if np.linalg.norm(x) < 1e-6:
+        x = np.cross(z, (1.0, 0.0, 0.0))
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    c, s = np.cos(np.radians(roll_deg)), np.sin(np.radians(roll_deg))
+    rot = np.stack([x, y, z], 1) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    out = np.eye(4)
+    out[:3, :3] = rot
+    out[:3, 3] = camera_position
+    return out
+
+
+def make_task(
+    q_initial_deg=(0, 30, 60, 0, 90, 0),
+    distance: float = 0.6,
+    offset=(-0.25, 0.4, 0.4),
+    roll_deg: float = 40.0,
+    focal_mm: float = 6.0,
+    interpolation: str = "joint_linear",
+    robot: Robot | None = None,
+) -> Task:
+    """A task whose object sits on the initial optical axis and whose goal orbits it."""
+    robot = robot or Robot.a465()
+    q0 = np.radians(q_initial_deg)
+    camera_in_base = robot.camera_pose(q0)
+    object_in_base = np.eye(4)
+    object_in_base[:3, 3] = camera_in_base[:3, 3] + camera_in_base[:3, 2] * distance
+    initial = inverse(camera_in_base) @ object_in_base
+    desired_camera = look_at(
+        object_in_base[:3, 3] + np.asarray(offset), object_in_base[:3, 3], roll_deg
+    )
+    desired = inverse(desired_camera) @ object_in_base
+    return Task(
+        robot, xc_hr70(focal_mm), Target.cube(0.2), q0, initial, desired, interpolation, "hand"
+    )
+
+
+@pytest.fixture(scope="session")
+def a465() -> Robot:
+    return Robot.a465()
+
+
+@pytest.fixture(scope="session")
+def hand_task(a465: Robot) -> Task:
+    return make_task(robot=a465)
