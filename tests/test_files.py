@@ -1,0 +1,161 @@
+"""Scenario TOML and visway.plan/1 JSON: validation, round trip, atomic writes, the CLI."""
+
+from __future__ import annotations
+
+import json
+import os
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from visway.cli import main
+from visway.errors import PlanFileError, ScenarioError
+from visway.io.plan_file import PLAN_FORMAT, load_plan_file, write_plan
+from visway.io.scenario import load_scenario, parse_scenario
+from visway.planning.planner import plan
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "side_view.toml"
+
+
+def _doc() -> dict:  # type: ignore[type-arg]
+    return tomllib.loads(EXAMPLE.read_text())
+
+
+def test_example_scenario_parses() -> None:
+    scenario = load_scenario(EXAMPLE)
+    task = scenario.task
+    assert task.name == "side-view"
+    np.testing.assert_allclose(np.degrees(task.q_initial), [0, 30, 60, 0, 90, 0])
+    assert task.camera.fx == pytest.approx(6e-3 / 4.65e-6)
+
+
+@pytest.mark.parametrize(
+    ("mutate", "key", "text"),
+    [
+        (lambda d: d["camera"].update(focal_lenght_mm=8), "camera.focal_lenght_mm",
+         "did you mean 'focal_length_mm'"),
+        (lambda d: d["robot"].pop("initial_joints_deg"), "robot.initial_joints_deg", "missing"),
+        (lambda d: d["robot"].update(initial_joints_deg=[0, 1]), "robot.initial_joints_deg",
+         "6 numbers"),
+        (lambda d: d["camera"].update(margin_px="ten"), "camera.margin_px", "number"),
+        (lambda d: d["camera"].update(margin_px=-1), "camera.margin_px", ">= 0"),
+        (lambda d: d["planner"].update(interpolation="linear"), "planner.interpolation",
+         "not one of"),
+        (lambda d: d["target"]["boxes"][0].update(size_m=[0.2, 0, 0.2]), "target.boxes[0].size_m",
+         "> 0"),
+        (lambda d: d["target"].update(object_in_camera_initial={"matrix": [[2, 0, 0, 0],
+         [0, 1, 0, 0], [0, 0, 1, 0.5], [0, 0, 0, 1]]}), "target.object_in_camera_initial",
+         "not a rotation"),
+        (lambda d: d.update(extra=1), "extra", "unknown key"),
+        (lambda d: d["robot"].update(builtin="ur5"), "robot.builtin", "not one of"),
+        (lambda d: d["camera"].update(fps=float("nan")), "camera.fps", "finite"),
+    ],
+)
+def test_scenario_errors_name_the_key(mutate, key: str, text: str) -> None:  # type: ignore[no-untyped-def]
+    doc = _doc()
+    mutate(doc)
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(doc)
+    assert info.value.key == key
+    assert text in str(info.value)
+
+
+def test_missing_and_broken_scenario_files(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario(tmp_path / "nope.toml")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[robot\n")
+    with pytest.raises(ScenarioError, match="TOML"):
+        load_scenario(broken)
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    task = load_scenario(EXAMPLE).task
+    result = plan(task)
+    path = write_plan(tmp_path_factory.mktemp("plan") / "plan.json", result, task)
+    return task, result, path
+
+
+def test_plan_file_round_trip(planned) -> None:  # type: ignore[no-untyped-def]
+    task, result, path = planned
+    raw = json.loads(path.read_text())
+    assert raw["format"] == PLAN_FORMAT
+    for key in ("robot", "camera", "target", "interpolation", "waypoints", "samples",
+                "candidates", "visible", "min_margin_px", "ibvs"):
+        assert key in raw
+    assert len(raw["candidates"]) == 8 and raw["ibvs"]["outcome"] == "converged"
+    doc = load_plan_file(path)
+    np.testing.assert_array_equal(doc.waypoints, result.waypoints)
+    np.testing.assert_array_equal(doc.q, result.trajectory.q)
+    np.testing.assert_allclose(doc.object_in_base, result.object_in_base)
+    assert doc.visible
+
+
+def test_write_never_overwrites_without_force(planned) -> None:  # type: ignore[no-untyped-def]
+    task, result, path = planned
+    before = path.read_text()
+    with pytest.raises(PlanFileError, match="force"):
+        write_plan(path, result, task)
+    assert path.read_text() == before
+
+
+def test_interrupted_write_leaves_the_old_file(planned, monkeypatch: pytest.MonkeyPatch
+                                               ) -> None:  # type: ignore[no-untyped-def]
+    task, result, path = planned
+    before = path.read_text()
+
+    def boom(*_args: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", boom)
+    with pytest.raises(KeyboardInterrupt):
+        write_plan(path, result, task, force=True)
+    assert path.read_text() == before
+    assert [p.name for p in path.parent.iterdir()] == ["plan.json"]  # no temp file left
+
+
+@pytest.mark.parametrize(
+    ("content", "text"),
+    [
+        ("{", "not JSON"),
+        ('{"format": "other/1"}', "not a visway.plan/1"),
+        ('{"format": "visway.plan/1"}', "malformed"),
+        ("[1, 2]", "not a visway.plan/1"),
+    ],
+)
+def test_bad_plan_files(tmp_path: Path, content: str, text: str) -> None:
+    bad = tmp_path / "plan.json"
+    bad.write_text(content)
+    with pytest.raises(PlanFileError, match=text):
+        load_plan_file(bad)
+
+
+def test_plan_with_missing_urdf(planned, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    raw = json.loads(planned[2].read_text())
+    raw["robot"]["builtin"] = None
+    raw["robot"]["urdf"] = str(tmp_path / "gone.urdf")
+    bad = tmp_path / "plan.json"
+    bad.write_text(json.dumps(raw))
+    with pytest.raises(PlanFileError, match="missing"):
+        load_plan_file(bad)
+
+
+def test_cli_plan_check_and_tamper(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    assert main(["plan", str(EXAMPLE), "--out", str(out)]) == 0
+    assert "chosen" in capsys.readouterr().out
+    assert main(["plan", str(EXAMPLE), "--out", str(out)]) == 2  # exists, no --force
+    assert "force" in capsys.readouterr().err
+    assert main(["check", str(out / "plan.json")]) == 0
+    assert "PASS" in capsys.readouterr().out
+    raw = json.loads((out / "plan.json").read_text())
+    raw["waypoints"] = [raw["waypoints"][0], raw["waypoints"][-1]]  # drop the IBVS waypoint
+    tampered = tmp_path / "tampered.json"
+    tampered.write_text(json.dumps(raw))
+    assert main(["check", str(tampered)]) == 1
+    assert "FAIL" in capsys.readouterr().out
+    assert main(["check", str(tmp_path / "none.json")]) == 2
+    assert main(["plan", str(EXAMPLE), "--no-waypoints"]) == 1
