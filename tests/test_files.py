@@ -80,7 +80,7 @@ def planned(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untype
 
 
 def test_plan_file_round_trip(planned) -> None:  # type: ignore[no-untyped-def]
-    task, result, path = planned
+    _task, result, path = planned
     raw = json.loads(path.read_text())
     assert raw["format"] == PLAN_FORMAT
     for key in ("robot", "camera", "target", "interpolation", "waypoints", "samples",

@@ -18,7 +18,7 @@ from visway.planning.task import Task
 from visway.report import candidate_table, plan_summary
 from visway.trajectory import make_interpolator
 
-__all__ = ["candidate_figure", "run_demo", "run_plan"]
+__all__ = ["candidate_figure", "run_demo", "run_plan", "waypoint_figures"]
 
 
 def candidate_figure(
@@ -42,6 +42,48 @@ def candidate_figure(
     return save_image_trajectories(
         path, task.camera, panels, f"{task.name}: {task.interpolation} to each in-limit IK solution"
     )
+
+
+def waypoint_figures(task: Task, result: Plan, out: Path) -> list[Path]:
+    """The paper's Figs. 4-6 for a waypoint plan.
+
+    The failing direct motion, the IBVS image trajectory and the waypoint motion's image
+    trajectory, one PNG each.
+    """
+    ibvs = result.ibvs
+    if ibvs is None or ibvs.path is None:
+        return []
+    checker = task.checker()
+    interpolator = make_interpolator(task.interpolation, task.robot)
+    camera = task.camera
+    direct = simulate_segment(
+        interpolator, np.stack([task.q_initial, result.chosen.q]), task.robot.limits, camera.fps
+    )
+    paths = []
+    for name, title, q in (
+        (
+            "fig4_direct.png",
+            f"{task.interpolation} straight to IK solution {result.chosen_index}: loses the target",
+            direct.q,
+        ),
+        ("fig5_ibvs.png", f"virtual IBVS ({ibvs.path_points} points, {ibvs.outcome})", ibvs.path),
+        (
+            "fig6_waypoints.png",
+            f"{task.interpolation} through {result.waypoint_count} waypoints",
+            result.trajectory.q,
+        ),
+    ):
+        pixels, depth = checker.project(q)
+        paths.append(
+            save_image_trajectories(
+                out / name,
+                camera,
+                [(title, pixels, depth, checker.margins(q))],
+                task.name,
+                columns=1,
+            )
+        )
+    return paths
 
 
 def run_plan(
@@ -78,6 +120,8 @@ def run_plan(
         out.mkdir(parents=True, exist_ok=True)
         written = [write_plan(out / "plan.json", result, task, force=force)]
         written.append(candidate_figure(task, result, out / "candidates.png"))
+        if result.ibvs is not None:
+            written.extend(waypoint_figures(task, result, out))
         for path in written:
             print(f"wrote {path}")
     return 0
