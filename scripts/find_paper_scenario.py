@@ -14,7 +14,8 @@ A scenario is a vector of continuous parameters (:data:`PARAMS`): the initial jo
 camera mount, where the cube sits under the overhead camera, where the desired camera
 sits around the cube and the lens. The objective (:func:`evaluate`) is a set of terms,
 each normalised so that 0 is the hard requirement and 1 is "comfortably robust"; it is
-``sum(min(t_i, 0)) + 0.5 * min_i min(t_i, 1) + 0.1 * mean_i min(t_i, 1)``, positive iff
+``-sum(log(1 - min(t_i, 0))) + 0.5 * min_i min(t_i, 1) + 0.1 * mean_i min(t_i, 1)``
+(plus a small bonus when the nearest in-limit solution is a losing one), positive iff
 every requirement holds. The search is random sampling, then (1+1)-ES with the 1/5
 success rule from the best samples (random restarts), then a polish with the lens
 rounded. Everything uses one fixed seed, so a run with the same flags is reproducible.
@@ -110,6 +111,9 @@ REQ = {
     "camera_z_m": (0.15, 0.25),  # desired camera height above the base plane
 }
 SEVERE = -1000.0  # clip for -inf margins (vertex behind the camera)
+#: Term value for every visibility term of an unreachable goal; below any reachable one
+#: (a reachable term is at worst about -1000 / 9, i.e. -4.7 after the log compression).
+UNREACHABLE = -200.0
 
 
 @dataclass
@@ -276,7 +280,7 @@ class Evaluator:
             wrist = flange[:3, 3] - 0.0762 * flange[:3, 2]
             reach = np.linalg.norm(wrist - [0.0, 0.0, 0.3302]) - 0.6350
             for name in ("limit_in_deg", "limit_out_deg", "visible_px", "lose_px", "lose2_px"):
-                t[name] = -5.0 - 10.0 * max(reach, 0.0)
+                t[name] = UNREACHABLE - 10.0 * max(reach, 0.0)
             return Evaluation(self._score(t), t, None, info)
         slack = self.limit_slack_deg(sols)
         order = np.argsort(-slack)
@@ -322,7 +326,9 @@ class Evaluator:
     def _score(t: dict[str, float]) -> float:
         v = np.array(list(t.values()))
         capped = np.minimum(v, 1.0)
-        return float(np.sum(np.minimum(v, 0.0)) + 0.5 * capped.min() + 0.1 * capped.mean())
+        # Violations count logarithmically, so one hopeless term does not hide the others.
+        neg = -np.log1p(-np.minimum(v, 0.0))
+        return float(np.sum(neg) + 0.5 * capped.min() + 0.1 * capped.mean())
 
 
 def one_plus_one_es(

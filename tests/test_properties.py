@@ -3,18 +3,18 @@
 from __future__ import annotations
 
 import numpy as np
+from conftest import look_at
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import look_at
 from visway.camera import xc_hr70
 from visway.errors import VisWayError
 from visway.geometry import inverse
-from visway.planning.task import Task
-from visway.target import Box, Target
 from visway.planning.planner import PlannerOptions, plan
+from visway.planning.task import Task
 from visway.planning.verify import verify_motion
 from visway.robot import Robot
+from visway.target import Box, Target
 from visway.trajectory import INTERPOLATION_NAMES, make_interpolator
 
 ROBOT = Robot.a465()

@@ -10,7 +10,13 @@ from numpy.typing import NDArray
 
 from visway.camera import Camera
 
-__all__ = ["image_trajectory_axes", "save_image_trajectories"]
+__all__ = [
+    "image_trajectory_axes",
+    "save_candidate_summary",
+    "save_image_trajectories",
+    "save_joint_trajectories",
+    "verdict_colors",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -109,6 +115,155 @@ def save_image_trajectories(
         ax.axis("off")
     if suptitle:
         fig.suptitle(suptitle, fontsize=10)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return out
+
+
+def verdict_colors() -> dict[str, str]:
+    """Colours of the candidate verdicts (and ``chosen``), shared with the 3-D preview.
+
+    Returns:
+        ``{verdict: "#rrggbb"}`` for ``out_of_limits``, ``interpolation_failed``,
+        ``loses_target``, ``visible`` and ``chosen``.
+    """
+    return {
+        "out_of_limits": "#d62728",
+        "interpolation_failed": "#9467bd",
+        "loses_target": "#e6b400",
+        "visible": "#17becf",
+        "chosen": "#2ca02c",
+    }
+
+
+def save_joint_trajectories(
+    path: str | Path,
+    t: FloatArray,
+    q: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    *,
+    names: Sequence[str] | None = None,
+    waypoint_times: Sequence[float] = (),
+    title: str = "",
+    columns: int = 3,
+) -> Path:
+    """Save the joint trajectories against time with the position limits, as a PNG.
+
+    Args:
+        path: Output file (PNG).
+        t: (N,) sample times [s].
+        q: (N, n) joint samples [rad]; drawn in degrees.
+        lower: (n,) lower position limits [rad].
+        upper: (n,) upper position limits [rad].
+        names: Joint names (default ``joint 1`` ...).
+        waypoint_times: Times [s] of the waypoints, drawn as dotted vertical lines.
+        title: Figure title.
+        columns: Panels per row.
+
+    Returns:
+        The path written.
+    """
+    plt = _pyplot()
+    t = np.asarray(t, dtype=np.float64)
+    q_deg = np.degrees(np.asarray(q, dtype=np.float64))
+    lo, hi = np.degrees(np.asarray(lower)), np.degrees(np.asarray(upper))
+    n = q_deg.shape[1]
+    labels = list(names) if names is not None else [f"joint {i + 1}" for i in range(n)]
+    cols = max(1, min(columns, n))
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 2.5 * rows), squeeze=False)
+    for i, ax in enumerate(axes.ravel()):
+        if i >= n:
+            ax.axis("off")
+            continue
+        for tw in waypoint_times:
+            ax.axvline(tw, color="0.55", lw=0.7, ls=":")
+        ax.axhline(lo[i], color="tab:red", lw=0.9, ls="--")
+        ax.axhline(hi[i], color="tab:red", lw=0.9, ls="--")
+        ax.plot(t, q_deg[:, i], "-", color="tab:blue", lw=1.2)
+        ax.plot(t[[0, -1]], q_deg[[0, -1], i], "o", ms=3, color="black")
+        span = max(hi[i] - lo[i], 1e-9)
+        ax.set_ylim(lo[i] - 0.08 * span, hi[i] + 0.08 * span)
+        ax.set_xlim(t[0], t[-1] if t[-1] > t[0] else t[0] + 1.0)
+        ax.set_title(labels[i], fontsize=9)
+        ax.set_xlabel("t [s]", fontsize=8)
+        ax.set_ylabel("q [deg]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return out
+
+
+def save_candidate_summary(
+    path: str | Path,
+    candidates: Sequence[tuple[int, str, float, float | None]],
+    chosen: int | None = None,
+    title: str = "",
+) -> Path:
+    """Save a per-candidate summary (joint distance and smallest margin), as a PNG.
+
+    One row per IK candidate, coloured by verdict (see :func:`verdict_colors`); the chosen
+    candidate is marked. Candidates that were not simulated (no margin) are labelled so.
+
+    Args:
+        path: Output file (PNG).
+        candidates: ``(index, verdict, joint_distance [rad], min_margin_px or None)`` each.
+        chosen: Index of the chosen candidate, if any.
+        title: Figure title.
+
+    Returns:
+        The path written.
+    """
+    plt = _pyplot()
+    from matplotlib.patches import Patch
+
+    colors = verdict_colors()
+    rows = list(candidates)
+    k = max(1, len(rows))
+    fig, (ax_d, ax_m) = plt.subplots(1, 2, figsize=(9.2, 0.9 + 0.38 * k), sharey=True)
+    ys = np.arange(len(rows))
+    finite = [abs(r[3]) for r in rows if r[3] is not None]
+    clip = max(50.0, 1.2 * float(np.median(finite))) if finite else 50.0
+    labels = []
+    for y, (index, verdict, distance, margin) in zip(ys, rows, strict=True):
+        color = colors.get(verdict, "0.5")
+        mark = index == chosen
+        edge = "black" if mark else "none"
+        ax_d.barh(y, distance, color=color, edgecolor=edge, lw=1.4)
+        ax_d.text(distance, y, f" {distance:.2f}", va="center", fontsize=7)
+        if margin is None:
+            note = " target behind the camera" if verdict == "loses_target" else " not simulated"
+            ax_m.text(0.0, y, note, va="center", fontsize=7, color="0.35")
+        else:
+            shown = float(np.clip(margin, -clip, clip))
+            ax_m.barh(y, shown, color=color, edgecolor=edge, lw=1.4)
+            ax_m.text(0.0, y, f" {margin:.0f} px", va="center", fontsize=7)
+        labels.append(f"IK {index}" + (" (chosen)" if mark else ""))
+    ax_m.set_xlim(-1.1 * clip, 1.1 * clip)
+    ax_d.set_yticks(ys, labels, fontsize=8)
+    ax_d.invert_yaxis()
+    ax_d.set_xlabel("joint distance ||q - q_initial|| [rad]", fontsize=8)
+    ax_m.axvline(0.0, color="black", lw=0.8)
+    ax_m.set_xlabel("smallest margin along the direct motion [px]", fontsize=8)
+    for ax in (ax_d, ax_m):
+        ax.tick_params(labelsize=7)
+        ax.grid(axis="x", color="0.9", lw=0.6)
+        ax.set_axisbelow(True)
+    present = [v for v in colors if v != "chosen" and any(r[1] == v for r in rows)]
+    handles = [Patch(color=colors[v], label=v.replace("_", " ")) for v in present]
+    if handles:
+        ax_m.legend(handles=handles, fontsize=7, loc="lower right")
+    if title:
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
