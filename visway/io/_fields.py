@@ -13,7 +13,10 @@ from numpy.typing import NDArray
 from visway.errors import ScenarioError, VisWayError
 from visway.geometry import as_transform, rpy_deg, transform_from
 
-__all__ = ["Fields"]
+__all__ = ["MAX_TRANSLATION_M", "Fields"]
+
+#: Longest translation accepted in a pose of a file [m]; longer ones are unit mistakes.
+MAX_TRANSLATION_M = 100.0
 
 
 class Fields:
@@ -192,6 +195,14 @@ class Fields:
             rpy = sub.vector("rpy_deg", 3, [0.0, 0.0, 0.0])
             mat = transform_from(rpy_deg(*rpy), translation)
         sub.done()
+        distance = float(np.linalg.norm(mat[:3, 3])) if np.all(np.isfinite(mat)) else math.inf
+        if distance > MAX_TRANSLATION_M:
+            raise self.error(
+                f"translation is {distance:.3g} m long; poses are in metres (was this in mm?)",
+                key=self.key(name),
+                received=mat[:3, 3].tolist(),
+                expected=f"|translation| <= {MAX_TRANSLATION_M:g} m",
+            )
         try:
             return as_transform(mat, self.key(name))
         except VisWayError as exc:
