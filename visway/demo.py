@@ -11,6 +11,7 @@ from visway.errors import NoVisiblePlanError
 from visway.figures import save_image_trajectories
 from visway.io.plan_file import write_plan
 from visway.io.scenario import BUILTIN_SCENARIOS, load_scenario
+from visway.planning.ibvs import IbvsOptions, desired_normalised_points, run_ibvs
 from visway.planning.plan import Candidate, Plan
 from visway.planning.planner import PlannerOptions, plan
 from visway.planning.selection import simulate_segment
@@ -18,7 +19,13 @@ from visway.planning.task import Task
 from visway.report import candidate_table, plan_summary
 from visway.trajectory import make_interpolator
 
-__all__ = ["candidate_figure", "run_demo", "run_plan", "waypoint_figures"]
+__all__ = [
+    "candidate_figure",
+    "damping_comparison",
+    "run_demo",
+    "run_plan",
+    "waypoint_figures",
+]
 
 
 def candidate_figure(
@@ -86,6 +93,31 @@ def waypoint_figures(task: Task, result: Plan, out: Path) -> list[Path]:
     return paths
 
 
+def damping_comparison(task: Task) -> str:
+    """Run virtual IBVS with damped least squares and with the plain pseudo-inverse."""
+    chain = task.pose_chain()
+    checker = task.checker()
+    target_xy = desired_normalised_points(task.camera, task.target, task.object_in_camera_desired)
+    lines = ["  robot-Jacobian inverse during virtual IBVS:"]
+    for use_dls in (True, False):
+        run = run_ibvs(
+            task.robot,
+            task.camera,
+            checker.points_in_base,
+            target_xy,
+            chain.camera_in_base_desired,
+            task.q_initial,
+            IbvsOptions(use_dls=use_dls),
+        )
+        lines.append(
+            f"    {'damped least squares' if use_dls else 'plain pseudo-inverse':<21}: "
+            f"{run.outcome} at iteration {run.iterations}, min singular value "
+            f"{run.min_singular_value:.4f}, largest joint step {run.max_joint_step_rad:.4f} rad, "
+            f"final error {run.pixel_rms[-1]:.3f} px"
+        )
+    return "\n".join(lines)
+
+
 def run_plan(
     scenario: str,
     out: Path | None,
@@ -116,6 +148,8 @@ def run_plan(
         raise
     print(candidate_table(result.candidates, result.chosen_index))
     print(plan_summary(result))
+    if result.ibvs is not None:
+        print(damping_comparison(task))
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         written = [write_plan(out / "plan.json", result, task, force=force)]

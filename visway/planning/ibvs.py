@@ -140,6 +140,13 @@ class IbvsResult:
         """Smallest camera-Jacobian singular value met on the way."""
         return float(np.min(self.sigma_min))
 
+    @property
+    def max_joint_step_rad(self) -> float:
+        """Largest joint change of one iteration [rad] (large near singularities)."""
+        if self.path.shape[0] < 2:
+            return 0.0
+        return float(np.max(np.abs(np.diff(self.path, axis=0))))
+
 
 def desired_normalised_points(
     camera: Camera, target: Target, object_in_camera_desired: FloatArray
