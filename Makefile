@@ -36,8 +36,12 @@ unit: $(VENV)/.installed-test
 
 test: lint typecheck unit
 
-bench: $(VENV)/.installed-test
-	$(VENV)/bin/pytest benchmarks -q
+bench: | $(PY)
+	$(PIP) install --quiet -e '.[test,bench]'
+	cut -d' ' -f1-3 /proc/loadavg > benchmarks/bench.load
+	$(VENV)/bin/pytest benchmarks -q -p no:cacheprovider --benchmark-min-rounds=5 \
+		--benchmark-max-time=1.0 --benchmark-json=benchmarks/bench.json
+	$(PY) benchmarks/report.py benchmarks/bench.json benchmarks/RESULTS.md
 
 clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache

@@ -114,6 +114,12 @@ SEVERE = -1000.0  # clip for -inf margins (vertex behind the camera)
 #: Term value for every visibility term of an unreachable goal; below any reachable one
 #: (a reachable term is at worst about -1000 / 9, i.e. -4.7 after the log compression).
 UNREACHABLE = -200.0
+#: Terms that describe the task family rather than the outcome; weighted linearly.
+GEOMETRY = frozenset(
+    {"out_of_plane_deg", "in_plane_deg", "overhead_deg", "object_z_m", "camera_z_m",
+     "q0_limit_deg", "view2_px"}
+)
+GEOMETRY_WEIGHT = 3.0
 
 
 @dataclass
@@ -218,6 +224,34 @@ def _frame_params(dq: np.ndarray, velocity: np.ndarray, fps: float) -> np.ndarra
     return np.clip(s, 0.0, 1.0)
 
 
+def path_margins(points_in_camera: np.ndarray, camera: Camera) -> np.ndarray:
+    """Per-sample margins (...,) [px] with a smooth stand-in where the target is lost.
+
+    ``points_in_camera`` is (..., P, 3). Where every vertex is inside the image minus the
+    border this is the exact pixel margin of :mod:`visway.visibility`; elsewhere it is the
+    larger of the pixel margin and an angular margin ``f * (theta_max - |theta|)`` (which is
+    finite, and never more negative than the pixel margin, also for vertices behind the
+    camera). Both have the same sign, so ``>= 0`` is exactly the library's visibility test
+    (up to the ``near_m`` depth, which never matters at these distances).
+    """
+    x, y, z = points_in_camera[..., 0], points_in_camera[..., 1], points_in_camera[..., 2]
+    m = camera.margin_px
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = camera.fx * x / z + camera.cx
+        v = camera.fy * y / z + camera.cy
+        pix = np.minimum.reduce(
+            [u - m, camera.width - m - u, v - m, camera.height - m - v]
+        ).min(axis=-1)
+    pix = np.where(np.all(z > camera.near_m, axis=-1), pix, -np.inf)
+    # Angular stand-in (principal point centred, as for the XC-HR70 preset).
+    tu = math.atan((camera.width / 2 - m) / camera.fx)
+    tv = math.atan((camera.height / 2 - m) / camera.fy)
+    ang = np.minimum(
+        camera.fx * (tu - np.abs(np.arctan2(x, z))), camera.fy * (tv - np.abs(np.arctan2(y, z)))
+    ).min(axis=-1)
+    return np.maximum(pix, ang)
+
+
 class Evaluator:
     """Scores parameter vectors; counts the outcomes it sees."""
 
@@ -228,7 +262,10 @@ class Evaluator:
         self.upper = self.robot.limits.upper
         self.velocity = self.robot.limits.velocity
         self.prefer_nearest_loses = prefer_nearest_loses
+        #: Outcome counts over every evaluation, and over the ones meeting every geometry
+        #: requirement (the task family of the paper).
         self.outcomes: Counter[tuple[int, int, int] | None] = Counter()
+        self.feasible_outcomes: Counter[tuple[int, int, int] | None] = Counter()
         self.evaluations = 0
         self.fine_s = np.linspace(0.0, 1.0, FINE_SAMPLES)
 
@@ -241,6 +278,8 @@ class Evaluator:
         ev = self._evaluate(x)
         if record:
             self.outcomes[ev.outcome] += 1
+            if all(ev.terms[k] >= 0.0 for k in GEOMETRY):
+                self.feasible_outcomes[ev.outcome] += 1
         return ev
 
     def _evaluate(self, x: np.ndarray) -> Evaluation:
@@ -288,13 +327,18 @@ class Evaluator:
         term("limit_out_deg", float(-slack[order[4]]))
         inside = slack >= 0.0
         dq = sols - b.q0
-        fine = b.q0 + self.fine_s[None, :, None] * dq[:, None, :]
-        frames = b.q0 + _frame_params(dq, self.velocity, FPS)[:, :, None] * dq[:, None, :]
-        checker1 = VisibilityChecker(robot, cam1, self.target, object_in_base)
-        checker2 = VisibilityChecker(robot, cam2, self.target, object_in_base)
-        m1_fine = np.maximum(checker1.margins_batch(fine).min(axis=1), SEVERE)
-        m1_frames = np.maximum(checker1.margins_batch(frames).min(axis=1), SEVERE)
-        m2_frames = np.maximum(checker2.margins_batch(frames).min(axis=1), SEVERE)
+        s_frames = _frame_params(dq, self.velocity, FPS)
+        s_all = np.concatenate([np.broadcast_to(self.fine_s, (8, FINE_SAMPLES)), s_frames], 1)
+        q_all = b.q0 + s_all[:, :, None] * dq[:, None, :]
+        checker = VisibilityChecker(robot, cam1, self.target, object_in_base)
+        poses = checker.camera_poses(q_all.reshape(-1, 6)).reshape(8, -1, 4, 4)
+        rel = checker.points_in_base[None, None, :, :] - poses[:, :, None, :3, 3]
+        pts = np.einsum("kspj,ksji->kspi", rel, poses[:, :, :3, :3])  # R^T (p - c)
+        m1 = path_margins(pts, cam1)
+        m2 = path_margins(pts, cam2)
+        m1_fine = m1[:, :FINE_SAMPLES].min(axis=1)
+        m1_frames = m1[:, FINE_SAMPLES:].min(axis=1)
+        m2_frames = m2[:, FINE_SAMPLES:].min(axis=1)
         top = order[:4]  # the four solutions most inside the limits
         vis_rank = top[np.argsort(-m1_fine[top])]
         term("visible_px", float(m1_fine[vis_rank[1]]))
@@ -326,86 +370,138 @@ class Evaluator:
     def _score(t: dict[str, float]) -> float:
         v = np.array(list(t.values()))
         capped = np.minimum(v, 1.0)
-        # Violations count logarithmically, so one hopeless term does not hide the others.
-        neg = -np.log1p(-np.minimum(v, 0.0))
-        return float(np.sum(neg) + 0.5 * capped.min() + 0.1 * capped.mean())
+        geo = np.array([k in GEOMETRY for k in t])
+        # Geometry violations count linearly and heavily (they define the task family);
+        # the visibility/limit terms logarithmically, so one hopeless term does not hide
+        # the others.
+        neg = np.minimum(v, 0.0)
+        penalty = GEOMETRY_WEIGHT * np.sum(neg[geo]) - np.sum(np.log1p(-neg[~geo]))
+        return float(penalty + 0.5 * capped.min() + 0.1 * capped.mean())
 
 
-def one_plus_one_es(
+def cma_es(
     f: Evaluator,
     x0: np.ndarray,
-    iters: int,
+    generations: int,
     rng: np.random.Generator,
-    sigma0: float = 0.05,
+    sigma0: float = 0.15,
     fixed: np.ndarray | None = None,
+    popsize: int = 16,
 ) -> tuple[np.ndarray, Evaluation]:
-    """(1+1)-ES in the unit box with the 1/5 success rule; ``fixed`` masks frozen params."""
+    """Maximise ``f`` with a plain (mu/mu_w, lambda)-CMA-ES in unit-box coordinates.
+
+    Parameters outside their box are clipped (periodic ones wrapped) before evaluation and
+    the clipped distance is penalised. ``fixed`` masks parameters left at ``x0``.
+    Returns the best point seen.
+    """
     span = HI - LO
-    x, ev = x0.copy(), f(x0)
-    sigma = sigma0
     free = np.ones(len(x0), dtype=bool) if fixed is None else ~fixed
-    for _ in range(iters):
-        step = np.zeros_like(x)
-        step[free] = rng.normal(0.0, sigma, int(free.sum())) * span[free]
-        y = clip_params(x + step)
-        ey = f(y)
-        if ey.score >= ev.score:
-            x, ev = y, ey
-            sigma *= 1.5
-        else:
-            sigma *= 1.5 ** (-0.25)
-        sigma = float(np.clip(sigma, 1e-4, 0.3))
-    return x, ev
+    n = int(free.sum())
+    lam = popsize
+    mu = lam // 2
+    w = np.log(mu + 0.5) - np.log(np.arange(1, mu + 1))
+    w /= w.sum()
+    mueff = 1.0 / np.sum(w**2)
+    cc = (4 + mueff / n) / (n + 4 + 2 * mueff / n)
+    cs = (mueff + 2) / (n + mueff + 5)
+    c1 = 2 / ((n + 1.3) ** 2 + mueff)
+    cmu = min(1 - c1, 2 * (mueff - 2 + 1 / mueff) / ((n + 2) ** 2 + mueff))
+    damps = 1 + 2 * max(0.0, math.sqrt((mueff - 1) / (n + 1)) - 1) + cs
+    chi_n = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n * n))
+    mean = ((x0 - LO) / span)[free]
+    sigma = sigma0
+    cov = np.eye(n)
+    pc, ps = np.zeros(n), np.zeros(n)
+    best_x, best_ev = x0.copy(), f(x0)
+    for gen in range(generations):
+        vals, vecs = np.linalg.eigh(cov)
+        d = np.sqrt(np.maximum(vals, 1e-20))
+        z = rng.standard_normal((lam, n))
+        y = z @ (vecs * d).T
+        cand = mean + sigma * y
+        scores = np.empty(lam)
+        for k in range(lam):
+            unit = ((x0 - LO) / span).copy()
+            unit[free] = cand[k]
+            x = clip_params(LO + unit * span)
+            ev = f(x)
+            out = (unit - (x - LO) / span)[~PERIODIC & free]
+            scores[k] = ev.score - 10.0 * float(np.sum(out**2))
+            if ev.score > best_ev.score:
+                best_x, best_ev = x, ev
+        idx = np.argsort(-scores)[:mu]
+        y_w = w @ y[idx]
+        mean = mean + sigma * y_w
+        c_inv_sqrt = (vecs / d) @ vecs.T
+        ps = (1 - cs) * ps + math.sqrt(cs * (2 - cs) * mueff) * (c_inv_sqrt @ y_w)
+        hsig = np.linalg.norm(ps) / math.sqrt(1 - (1 - cs) ** (2 * (gen + 1))) < (
+            1.4 + 2 / (n + 1)
+        ) * chi_n
+        pc = (1 - cc) * pc + hsig * math.sqrt(cc * (2 - cc) * mueff) * y_w
+        cov = (
+            (1 - c1 - cmu) * cov
+            + c1 * (np.outer(pc, pc) + (1 - hsig) * cc * (2 - cc) * cov)
+            + cmu * (y[idx].T * w) @ y[idx]
+        )
+        cov = (cov + cov.T) / 2
+        sigma *= math.exp((cs / damps) * (np.linalg.norm(ps) / chi_n - 1))
+        if sigma * math.sqrt(float(vals.max())) < 1e-5:
+            break
+    return best_x, best_ev
 
 
 def search(args: argparse.Namespace) -> tuple[np.ndarray, Evaluation, Evaluator, dict[str, object]]:
-    """Random sampling, then restarts of (1+1)-ES, then a polish with the lens rounded."""
+    """Random sampling, then CMA-ES restarts from the best samples, then a polish."""
     rng = np.random.default_rng(args.seed)
     f = Evaluator(prefer_nearest_loses=not args.no_nearest_preference)
     t0 = time.perf_counter()
     samples = LO + rng.random((args.samples, len(PARAMS))) * (HI - LO)
-    scored = [(f(x).score, i) for i, x in enumerate(samples)]
+    scores = np.array([f(x).score for x in samples])
     random_outcomes = Counter(f.outcomes)
-    scored.sort(reverse=True)
-    print(f"random phase: {args.samples} samples in {time.perf_counter() - t0:.1f} s")
+    random_feasible = Counter(f.feasible_outcomes)
+    ranked = np.argsort(-scores)
+    print(f"random phase: {args.samples} samples in {time.perf_counter() - t0:.1f} s", flush=True)
     best_x, best_ev = None, None
-    restarts: list[float] = []
+    restarts: list[tuple[float, tuple[int, int, int] | None]] = []
     for r in range(args.restarts):
-        start = samples[scored[r % len(scored)][1]]
-        x, ev = one_plus_one_es(f, start, args.iters, rng)
-        restarts.append(ev.score)
+        # Half the restarts from the best random samples, half from fresh random points.
+        start = samples[ranked[r // 2]] if r % 2 == 0 else LO + rng.random(len(PARAMS)) * (HI - LO)
+        x, ev = cma_es(f, start, args.generations, rng, sigma0=0.2)
+        restarts.append((ev.score, ev.outcome))
         print(
             f"restart {r:2d}: score {ev.score:+.3f} outcome {ev.outcome} "
-            f"({time.perf_counter() - t0:.0f} s)",
+            f"({time.perf_counter() - t0:.0f} s, {f.evaluations} evaluations)",
             flush=True,
         )
         if best_ev is None or ev.score > best_ev.score:
             best_x, best_ev = x, ev
     assert best_x is not None and best_ev is not None
-    # Polish: lens rounded to 0.5 mm (then frozen), everything else free, smaller steps.
+    # Polish: lens rounded to 0.5 mm (then frozen), everything else free, small steps.
     x = best_x.copy()
     x[INDEX["focal_mm"]] = round(x[INDEX["focal_mm"]] * 2.0) / 2.0
     fixed = np.zeros(len(PARAMS), dtype=bool)
     fixed[INDEX["focal_mm"]] = True
-    x, ev = one_plus_one_es(f, x, args.polish, rng, sigma0=0.01, fixed=fixed)
+    x, ev = cma_es(f, x, args.polish, rng, sigma0=0.02, fixed=fixed)
     print(f"polish: score {ev.score:+.3f} outcome {ev.outcome}")
     stats = {
         "seed": args.seed,
         "samples": args.samples,
         "restarts": args.restarts,
-        "iters_per_restart": args.iters,
-        "polish_iters": args.polish,
+        "generations": args.generations,
+        "polish_generations": args.polish,
         "evaluations": f.evaluations,
         "seconds": time.perf_counter() - t0,
         "random_outcomes": random_outcomes,
+        "random_feasible_outcomes": random_feasible,
         "all_outcomes": Counter(f.outcomes),
-        "restart_scores": restarts,
+        "feasible_outcomes": Counter(f.feasible_outcomes),
+        "restarts_result": restarts,
     }
     return x, ev, f, stats
 
 
 def fmt_outcomes(counter: Counter[tuple[int, int, int] | None], top: int = 15) -> str:
-    total = sum(counter.values())
+    total = max(sum(counter.values()), 1)
     lines = [f"  {'(#out, #vis exp1, #vis exp2)':32s} {'count':>9s} {'share':>7s}"]
     for key, n in counter.most_common(top):
         label = "unreachable / <8 IK" if key is None else str(key)
@@ -573,9 +669,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seed", type=int, default=20240607)
     ap.add_argument("--samples", type=int, default=20000, help="random samples")
-    ap.add_argument("--restarts", type=int, default=24, help="(1+1)-ES restarts")
-    ap.add_argument("--iters", type=int, default=4000, help="ES iterations per restart")
-    ap.add_argument("--polish", type=int, default=6000, help="polish iterations")
+    ap.add_argument("--restarts", type=int, default=16, help="CMA-ES restarts")
+    ap.add_argument("--generations", type=int, default=300, help="CMA-ES generations/restart")
+    ap.add_argument("--polish", type=int, default=200, help="polish generations")
     ap.add_argument("--robustness", type=int, default=500, help="perturbation trials")
     ap.add_argument("--no-nearest-preference", action="store_true")
     ap.add_argument("--params", type=Path, help="skip the search: JSON of parameters")
@@ -599,8 +695,12 @@ def main(argv: list[str] | None = None) -> int:
         )
         print("outcome distribution, random samples:")
         print(fmt_outcomes(stats["random_outcomes"]))  # type: ignore[arg-type]
+        print("... random samples meeting every geometry requirement:")
+        print(fmt_outcomes(stats["random_feasible_outcomes"]))  # type: ignore[arg-type]
         print("outcome distribution, all evaluations:")
         print(fmt_outcomes(stats["all_outcomes"]))  # type: ignore[arg-type]
+        print("... evaluations meeting every geometry requirement:")
+        print(fmt_outcomes(stats["feasible_outcomes"]))  # type: ignore[arg-type]
     describe(x, ev)
     if args.save_params:
         args.save_params.write_text(json.dumps(dict(zip(NAMES, x.tolist(), strict=True)), indent=1))

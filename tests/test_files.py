@@ -34,20 +34,38 @@ def test_example_scenario_parses() -> None:
 @pytest.mark.parametrize(
     ("mutate", "key", "text"),
     [
-        (lambda d: d["camera"].update(focal_lenght_mm=8), "camera.focal_lenght_mm",
-         "did you mean 'focal_length_mm'"),
+        (
+            lambda d: d["camera"].update(focal_lenght_mm=8),
+            "camera.focal_lenght_mm",
+            "did you mean 'focal_length_mm'",
+        ),
         (lambda d: d["robot"].pop("initial_joints_deg"), "robot.initial_joints_deg", "missing"),
-        (lambda d: d["robot"].update(initial_joints_deg=[0, 1]), "robot.initial_joints_deg",
-         "6 numbers"),
+        (
+            lambda d: d["robot"].update(initial_joints_deg=[0, 1]),
+            "robot.initial_joints_deg",
+            "6 numbers",
+        ),
         (lambda d: d["camera"].update(margin_px="ten"), "camera.margin_px", "number"),
         (lambda d: d["camera"].update(margin_px=-1), "camera.margin_px", ">= 0"),
-        (lambda d: d["planner"].update(interpolation="linear"), "planner.interpolation",
-         "not one of"),
-        (lambda d: d["target"]["boxes"][0].update(size_m=[0.2, 0, 0.2]), "target.boxes[0].size_m",
-         "> 0"),
-        (lambda d: d["target"].update(object_in_camera_initial={"matrix": [[2, 0, 0, 0],
-         [0, 1, 0, 0], [0, 0, 1, 0.5], [0, 0, 0, 1]]}), "target.object_in_camera_initial",
-         "not a rotation"),
+        (
+            lambda d: d["planner"].update(interpolation="linear"),
+            "planner.interpolation",
+            "not one of",
+        ),
+        (
+            lambda d: d["target"]["boxes"][0].update(size_m=[0.2, 0, 0.2]),
+            "target.boxes[0].size_m",
+            "> 0",
+        ),
+        (
+            lambda d: d["target"].update(
+                object_in_camera_initial={
+                    "matrix": [[2, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0.5], [0, 0, 0, 1]]
+                }
+            ),
+            "target.object_in_camera_initial",
+            "not a rotation",
+        ),
         (lambda d: d.update(extra=1), "extra", "unknown key"),
         (lambda d: d["robot"].update(builtin="ur5"), "robot.builtin", "not one of"),
         (lambda d: d["camera"].update(fps=float("nan")), "camera.fps", "finite"),
@@ -83,8 +101,18 @@ def test_plan_file_round_trip(planned) -> None:  # type: ignore[no-untyped-def]
     _task, result, path = planned
     raw = json.loads(path.read_text())
     assert raw["format"] == PLAN_FORMAT
-    for key in ("robot", "camera", "target", "interpolation", "waypoints", "samples",
-                "candidates", "visible", "min_margin_px", "ibvs"):
+    for key in (
+        "robot",
+        "camera",
+        "target",
+        "interpolation",
+        "waypoints",
+        "samples",
+        "candidates",
+        "visible",
+        "min_margin_px",
+        "ibvs",
+    ):
         assert key in raw
     assert len(raw["candidates"]) == 8 and raw["ibvs"]["outcome"] == "converged"
     doc = load_plan_file(path)
@@ -102,8 +130,7 @@ def test_write_never_overwrites_without_force(planned) -> None:  # type: ignore[
     assert path.read_text() == before
 
 
-def test_interrupted_write_leaves_the_old_file(planned, monkeypatch: pytest.MonkeyPatch
-                                               ) -> None:  # type: ignore[no-untyped-def]
+def test_interrupted_write_leaves_the_old_file(planned, monkeypatch: pytest.MonkeyPatch) -> None:  # type: ignore[no-untyped-def]
     task, result, path = planned
     before = path.read_text()
 
@@ -159,3 +186,41 @@ def test_cli_plan_check_and_tamper(tmp_path: Path, capsys: pytest.CaptureFixture
     assert "FAIL" in capsys.readouterr().out
     assert main(["check", str(tmp_path / "none.json")]) == 2
     assert main(["plan", str(EXAMPLE), "--no-waypoints"]) == 1
+
+
+IMAGES = EXAMPLE.parent / "images"
+
+
+def test_scenario_from_image_points_plans_like_the_pose_scenario(tmp_path: Path) -> None:
+    from_images = load_scenario(IMAGES / "side_view_images.toml")
+    assert from_images.pose_estimation is not None
+    from_poses = load_scenario(EXAMPLE)
+    a, b = plan(from_images.task), plan(from_poses.task)
+    assert a.chosen_index == b.chosen_index and a.waypoint_count == b.waypoint_count
+    out = tmp_path / "o"
+    args = [
+        "plan",
+        str(IMAGES / "side_view_images.toml"),
+        "--out",
+        str(out),
+        "--initial-image",
+        str(IMAGES / "initial.csv"),
+        "--desired-image",
+        str(IMAGES / "reference.csv"),
+    ]
+    assert main(args) == 0
+    raw = json.loads((out / "plan.json").read_text())
+    assert raw["pose_estimation"]["initial"]["reprojection_rms_px"] < 1.0
+
+
+def test_image_flags_need_model_points_and_exclude_poses() -> None:
+    with pytest.raises(ScenarioError, match="not both"):
+        load_scenario(EXAMPLE, initial_image=IMAGES / "initial.csv")
+    bare = _doc()
+    del bare["target"]["object_in_camera_initial"], bare["target"]["object_in_camera_desired"]
+    with pytest.raises(ScenarioError, match="model points"):
+        parse_scenario(bare, initial_image=IMAGES / "initial.csv")
+    doc = tomllib.loads((IMAGES / "side_view_images.toml").read_text())
+    doc["target"]["object_in_camera_initial"] = {"translation_m": [0, 0, 0.6]}
+    with pytest.raises(ScenarioError, match="not both"):
+        parse_scenario(doc, IMAGES)

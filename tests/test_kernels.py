@@ -41,7 +41,8 @@ def test_margins_match_reference(q_view: list[float], spread: float, seed: int) 
     slow = reference_margins(ROBOT, camera, checker.points_in_base, q)
     finite = np.isfinite(slow)
     assert np.array_equal(np.isfinite(fast), finite)
-    np.testing.assert_allclose(fast[finite], slow[finite], rtol=0, atol=1e-9)
+    # 1e-9 px, relative 1e-12 for far-off-image projections (|margin| up to ~1e4 px)
+    np.testing.assert_allclose(fast[finite], slow[finite], rtol=1e-12, atol=1e-9)
     np.testing.assert_array_equal(fast[~finite], slow[~finite])
 
 

@@ -124,39 +124,263 @@ def _sample_margin(R, p, points, fx, fy, cx, cy, width, height, margin, near):
     return worst
 
 
+# ----------------------------------------------------------------------------- margins, blocked
+# The margin kernels run a block of samples at a time, joint by joint, so that the arithmetic
+# vectorises across samples (sin/cos stay scalar libm calls: they are the floor). Every value
+# goes through exactly the operations of ``_apply_joint`` / ``_sample_margin`` in the same order,
+# so the results are bit-identical to the per-sample path; ``error_model="numpy"`` only lets a
+# division by a zero depth (whose sample is -inf anyway) through without a Python exception.
+_KIND_REVOLUTE_Z = 0
+_KIND_REVOLUTE = 1
+_KIND_PRISMATIC = 2
+#: Samples per block (state: 16 x 256 doubles = 32 KiB, plus sin/cos).
+MARGIN_BLOCK = 256
+
+
 @njit(cache=True)
+def _joint_kinds(axes, types):
+    n = types.shape[0]
+    kinds = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if types[i] == 0:
+            if axes[i, 0] == 0.0 and axes[i, 1] == 0.0 and axes[i, 2] == 1.0:
+                kinds[i] = _KIND_REVOLUTE_Z
+            else:
+                kinds[i] = _KIND_REVOLUTE
+        else:
+            kinds[i] = _KIND_PRISMATIC
+    return kinds
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _block_pre(st, kk, pl, i):
+    """``p + R t`` and ``R @ placement_R`` of sample ``kk`` (the first half of a joint)."""
+    r00 = st[0, kk]
+    r01 = st[1, kk]
+    r02 = st[2, kk]
+    r10 = st[3, kk]
+    r11 = st[4, kk]
+    r12 = st[5, kk]
+    r20 = st[6, kk]
+    r21 = st[7, kk]
+    r22 = st[8, kk]
+    t0 = pl[i, 0, 3]
+    t1 = pl[i, 1, 3]
+    t2 = pl[i, 2, 3]
+    p0 = st[9, kk] + (r00 * t0 + r01 * t1 + r02 * t2)
+    p1 = st[10, kk] + (r10 * t0 + r11 * t1 + r12 * t2)
+    p2 = st[11, kk] + (r20 * t0 + r21 * t1 + r22 * t2)
+    a00 = r00 * pl[i, 0, 0] + r01 * pl[i, 1, 0] + r02 * pl[i, 2, 0]
+    a01 = r00 * pl[i, 0, 1] + r01 * pl[i, 1, 1] + r02 * pl[i, 2, 1]
+    a02 = r00 * pl[i, 0, 2] + r01 * pl[i, 1, 2] + r02 * pl[i, 2, 2]
+    a10 = r10 * pl[i, 0, 0] + r11 * pl[i, 1, 0] + r12 * pl[i, 2, 0]
+    a11 = r10 * pl[i, 0, 1] + r11 * pl[i, 1, 1] + r12 * pl[i, 2, 1]
+    a12 = r10 * pl[i, 0, 2] + r11 * pl[i, 1, 2] + r12 * pl[i, 2, 2]
+    a20 = r20 * pl[i, 0, 0] + r21 * pl[i, 1, 0] + r22 * pl[i, 2, 0]
+    a21 = r20 * pl[i, 0, 1] + r21 * pl[i, 1, 1] + r22 * pl[i, 2, 1]
+    a22 = r20 * pl[i, 0, 2] + r21 * pl[i, 1, 2] + r22 * pl[i, 2, 2]
+    return p0, p1, p2, a00, a01, a02, a10, a11, a12, a20, a21, a22
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _block_joint(st, sc, placements, axes, kind, i, q, start, count):
+    """Apply joint ``i`` to the block state ``st`` (rows: R row-major 0-8, p 9-11)."""
+    if kind == _KIND_REVOLUTE_Z:
+        for kk in range(count):
+            p0, p1, p2, a00, a01, a02, a10, a11, a12, a20, a21, a22 = _block_pre(
+                st, kk, placements, i
+            )
+            s = sc[0, kk]
+            co = sc[1, kk]
+            st[0, kk] = co * a00 + s * a01
+            st[1, kk] = -s * a00 + co * a01
+            st[2, kk] = a02
+            st[3, kk] = co * a10 + s * a11
+            st[4, kk] = -s * a10 + co * a11
+            st[5, kk] = a12
+            st[6, kk] = co * a20 + s * a21
+            st[7, kk] = -s * a20 + co * a21
+            st[8, kk] = a22
+            st[9, kk] = p0
+            st[10, kk] = p1
+            st[11, kk] = p2
+    elif kind == _KIND_REVOLUTE:
+        ax = axes[i, 0]
+        ay = axes[i, 1]
+        az = axes[i, 2]
+        for kk in range(count):
+            p0, p1, p2, a00, a01, a02, a10, a11, a12, a20, a21, a22 = _block_pre(
+                st, kk, placements, i
+            )
+            s = sc[0, kk]
+            co = sc[1, kk]
+            kc = 1.0 - co
+            m00 = co + kc * ax * ax
+            m01 = kc * ax * ay - s * az
+            m02 = kc * ax * az + s * ay
+            m10 = kc * ay * ax + s * az
+            m11 = co + kc * ay * ay
+            m12 = kc * ay * az - s * ax
+            m20 = kc * az * ax - s * ay
+            m21 = kc * az * ay + s * ax
+            m22 = co + kc * az * az
+            st[0, kk] = a00 * m00 + a01 * m10 + a02 * m20
+            st[1, kk] = a00 * m01 + a01 * m11 + a02 * m21
+            st[2, kk] = a00 * m02 + a01 * m12 + a02 * m22
+            st[3, kk] = a10 * m00 + a11 * m10 + a12 * m20
+            st[4, kk] = a10 * m01 + a11 * m11 + a12 * m21
+            st[5, kk] = a10 * m02 + a11 * m12 + a12 * m22
+            st[6, kk] = a20 * m00 + a21 * m10 + a22 * m20
+            st[7, kk] = a20 * m01 + a21 * m11 + a22 * m21
+            st[8, kk] = a20 * m02 + a21 * m12 + a22 * m22
+            st[9, kk] = p0
+            st[10, kk] = p1
+            st[11, kk] = p2
+    else:
+        ax = axes[i, 0]
+        ay = axes[i, 1]
+        az = axes[i, 2]
+        for kk in range(count):
+            p0, p1, p2, a00, a01, a02, a10, a11, a12, a20, a21, a22 = _block_pre(
+                st, kk, placements, i
+            )
+            qi = q[start + kk, i]
+            st[0, kk] = a00
+            st[1, kk] = a01
+            st[2, kk] = a02
+            st[3, kk] = a10
+            st[4, kk] = a11
+            st[5, kk] = a12
+            st[6, kk] = a20
+            st[7, kk] = a21
+            st[8, kk] = a22
+            st[9, kk] = p0 + (a00 * ax + a01 * ay + a02 * az) * qi
+            st[10, kk] = p1 + (a10 * ax + a11 * ay + a12 * az) * qi
+            st[11, kk] = p2 + (a20 * ax + a21 * ay + a22 * az) * qi
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _block_margins(
+    placements, axes, kinds, tip, q, start, count,
+    points, fx, fy, cx, cy, width, height, margin, near, st, sc, out,
+):  # fmt: skip
+    """Margins of samples ``q[start:start + count]`` into ``out[start:start + count]``."""
+    n = placements.shape[0]
+    for kk in range(count):
+        st[0, kk] = 1.0
+        st[1, kk] = 0.0
+        st[2, kk] = 0.0
+        st[3, kk] = 0.0
+        st[4, kk] = 1.0
+        st[5, kk] = 0.0
+        st[6, kk] = 0.0
+        st[7, kk] = 0.0
+        st[8, kk] = 1.0
+        st[9, kk] = 0.0
+        st[10, kk] = 0.0
+        st[11, kk] = 0.0
+    for i in range(n):
+        kind = kinds[i]
+        if kind != _KIND_PRISMATIC:
+            for kk in range(count):
+                qi = q[start + kk, i]
+                sc[0, kk] = np.sin(qi)
+                sc[1, kk] = np.cos(qi)
+        _block_joint(st, sc, placements, axes, kind, i, q, start, count)
+    t0 = tip[0, 3]
+    t1 = tip[1, 3]
+    t2 = tip[2, 3]
+    b00 = tip[0, 0]
+    b01 = tip[0, 1]
+    b02 = tip[0, 2]
+    b10 = tip[1, 0]
+    b11 = tip[1, 1]
+    b12 = tip[1, 2]
+    b20 = tip[2, 0]
+    b21 = tip[2, 1]
+    b22 = tip[2, 2]
+    for kk in range(count):
+        r00 = st[0, kk]
+        r01 = st[1, kk]
+        r02 = st[2, kk]
+        r10 = st[3, kk]
+        r11 = st[4, kk]
+        r12 = st[5, kk]
+        r20 = st[6, kk]
+        r21 = st[7, kk]
+        r22 = st[8, kk]
+        st[9, kk] += r00 * t0 + r01 * t1 + r02 * t2
+        st[10, kk] += r10 * t0 + r11 * t1 + r12 * t2
+        st[11, kk] += r20 * t0 + r21 * t1 + r22 * t2
+        st[0, kk] = r00 * b00 + r01 * b10 + r02 * b20
+        st[1, kk] = r00 * b01 + r01 * b11 + r02 * b21
+        st[2, kk] = r00 * b02 + r01 * b12 + r02 * b22
+        st[3, kk] = r10 * b00 + r11 * b10 + r12 * b20
+        st[4, kk] = r10 * b01 + r11 * b11 + r12 * b21
+        st[5, kk] = r10 * b02 + r11 * b12 + r12 * b22
+        st[6, kk] = r20 * b00 + r21 * b10 + r22 * b20
+        st[7, kk] = r20 * b01 + r21 * b11 + r22 * b21
+        st[8, kk] = r20 * b02 + r21 * b12 + r22 * b22
+        st[12, kk] = np.inf  # worst margin so far
+        st[13, kk] = 0.0  # 1.0 once a vertex is not in front of the camera
+    for j in range(points.shape[0]):
+        w0 = points[j, 0]
+        w1 = points[j, 1]
+        w2 = points[j, 2]
+        for kk in range(count):
+            dx = w0 - st[9, kk]
+            dy = w1 - st[10, kk]
+            dz = w2 - st[11, kk]
+            X = st[0, kk] * dx + st[3, kk] * dy + st[6, kk] * dz
+            Y = st[1, kk] * dx + st[4, kk] * dy + st[7, kk] * dz
+            Z = st[2, kk] * dx + st[5, kk] * dy + st[8, kk] * dz
+            u = fx * X / Z + cx
+            v = fy * Y / Z + cy
+            m = min(u - margin, width - margin - u, v - margin, height - margin - v)
+            worst = st[12, kk]
+            st[12, kk] = m if m < worst else worst
+            st[13, kk] = 1.0 if near >= Z else st[13, kk]
+    for kk in range(count):
+        out[start + kk] = -np.inf if st[13, kk] != 0.0 else st[12, kk]
+
+
+@njit(cache=True, error_model="numpy")
 def margins_along(
     placements, axes, types, tip, q, points, fx, fy, cx, cy, width, height, margin, near
 ):
     N = q.shape[0]
     out = np.empty(N)
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    tmp = np.empty((3, 3))
-    none_R = np.empty((0, 3, 3))
-    none_p = np.empty((0, 3))
-    for k in range(N):
-        _camera_pose(placements, axes, types, tip, q[k], R, p, tmp, none_R, none_p)
-        out[k] = _sample_margin(R, p, points, fx, fy, cx, cy, width, height, margin, near)
+    kinds = _joint_kinds(axes, types)
+    st = np.empty((14, MARGIN_BLOCK))
+    sc = np.empty((2, MARGIN_BLOCK))
+    for start in range(0, N, MARGIN_BLOCK):
+        count = min(MARGIN_BLOCK, N - start)
+        _block_margins(
+            placements, axes, kinds, tip, q, start, count,
+            points, fx, fy, cx, cy, width, height, margin, near, st, sc, out,
+        )  # fmt: skip
     return out
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def margins_batch(
     placements, axes, types, tip, q, points, fx, fy, cx, cy, width, height, margin, near
 ):
     B = q.shape[0]
     N = q.shape[1]
     out = np.empty((B, N))
+    kinds = _joint_kinds(axes, types)
     for b in prange(B):
-        R = np.empty((3, 3))
-        p = np.empty(3)
-        tmp = np.empty((3, 3))
-        none_R = np.empty((0, 3, 3))
-        none_p = np.empty((0, 3))
-        for k in range(N):
-            _camera_pose(placements, axes, types, tip, q[b, k], R, p, tmp, none_R, none_p)
-            out[b, k] = _sample_margin(R, p, points, fx, fy, cx, cy, width, height, margin, near)
+        st = np.empty((14, MARGIN_BLOCK))
+        sc = np.empty((2, MARGIN_BLOCK))
+        qb = q[b]
+        ob = out[b]
+        for start in range(0, N, MARGIN_BLOCK):
+            count = min(MARGIN_BLOCK, N - start)
+            _block_margins(
+                placements, axes, kinds, tip, qb, start, count,
+                points, fx, fy, cx, cy, width, height, margin, near, st, sc, ob,
+            )  # fmt: skip
     return out
 
 

@@ -38,6 +38,15 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="fail instead of searching waypoints with virtual IBVS",
     )
+    plan.add_argument(
+        "--initial-image",
+        type=Path,
+        default=None,
+        help="image-point CSV (name,u_px,v_px) of the initial image (see docs/image-points.md)",
+    )
+    plan.add_argument(
+        "--desired-image", type=Path, default=None, help="image-point CSV of the reference image"
+    )
     check = sub.add_parser("check", help="re-verify a plan.json independently")
     check.add_argument("plan", type=Path)
     check.add_argument(
@@ -45,6 +54,38 @@ def _parser() -> argparse.ArgumentParser:
         type=float,
         default=10.0,
         help="sampling rate as a multiple of the camera frame rate",
+    )
+    preview = sub.add_parser(
+        "preview",
+        help="show a plan.json live in the browser (Meshcat), or write one HTML file",
+    )
+    preview.add_argument("plan", type=Path)
+    preview.add_argument(
+        "--static",
+        type=Path,
+        default=None,
+        metavar="HTML",
+        help="write a self-contained HTML file instead of serving",
+    )
+    preview.add_argument(
+        "--port",
+        type=int,
+        default=7000,
+        help="first web port to try on 127.0.0.1 (the next free one is taken)",
+    )
+    preview.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    preview.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="stop serving after this many seconds (default: until Ctrl-C)",
+    )
+    preview.add_argument(
+        "--candidates", action="store_true", help="show each IK candidate as a ghost arm"
+    )
+    preview.add_argument(
+        "--figures", type=Path, default=None, metavar="DIR", help="also write the figures here"
     )
     return parser
 
@@ -66,11 +107,25 @@ def main(argv: Sequence[str] | None = None) -> int:
                 force=args.force,
                 interpolation=args.interpolation,
                 use_waypoints=not args.no_waypoints,
+                initial_image=args.initial_image,
+                desired_image=args.desired_image,
             )
         if args.command == "check":
             from visway.check import run_check
 
             return run_check(args.plan, args.factor)
+        if args.command == "preview":
+            from visway.preview import run_preview
+
+            return run_preview(
+                args.plan,
+                static=args.static,
+                port=args.port,
+                open_browser=not args.no_browser,
+                duration_s=args.duration,
+                candidates=args.candidates,
+                figures=args.figures,
+            )
     except NoVisiblePlanError as exc:
         print(f"visway: no visible plan: {exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -125,9 +125,12 @@ def run_plan(
     force: bool = False,
     interpolation: str | None = None,
     use_waypoints: bool = True,
+    initial_image: Path | None = None,
+    desired_image: Path | None = None,
+    preview_html: bool = False,
 ) -> int:
     """Plan one scenario, print the candidate table, write outputs to ``out``."""
-    sc = load_scenario(scenario)
+    sc = load_scenario(scenario, initial_image=initial_image, desired_image=desired_image)
     task = sc.task
     if interpolation is not None:
         task = replace(task, interpolation=interpolation)
@@ -138,6 +141,8 @@ def run_plan(
         f"{np.degrees(task.camera.vertical_fov_rad):.1f} deg, border "
         f"{task.camera.margin_px:g} px, {task.camera.fps:g} fps"
     )
+    if sc.pose_estimation is not None:
+        print(sc.pose_estimation.summary())
     try:
         result = plan(task, PlannerOptions(use_waypoints=use_waypoints))
     except NoVisiblePlanError as exc:
@@ -152,10 +157,18 @@ def run_plan(
         print(damping_comparison(task))
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        written = [write_plan(out / "plan.json", result, task, force=force)]
+        written = [
+            write_plan(
+                out / "plan.json", result, task, force=force, pose_estimation=sc.pose_estimation
+            )
+        ]
         written.append(candidate_figure(task, result, out / "candidates.png"))
         if result.ibvs is not None:
             written.extend(waypoint_figures(task, result, out))
+        if preview_html:
+            from visway.preview import write_static_preview
+
+            written.append(write_static_preview(written[0], out / "preview.html"))
         for path in written:
             print(f"wrote {path}")
     return 0
@@ -167,7 +180,7 @@ def run_demo(out: Path) -> int:
     for name in BUILTIN_SCENARIOS:
         if not _available(name):
             continue
-        code = max(code, run_plan(name, out / name, force=True))
+        code = max(code, run_plan(name, out / name, force=True, preview_html=True))
         print()
     return code
 

@@ -218,7 +218,7 @@ def save_candidate_summary(
         path: Output file (PNG).
         candidates: ``(index, verdict, joint_distance [rad], min_margin_px or None)`` each.
         chosen: Index of the chosen candidate, if any.
-        title: Figure title.
+        title: Figure title (the chosen candidate is outlined in black).
 
     Returns:
         The path written.
@@ -232,7 +232,7 @@ def save_candidate_summary(
     fig, (ax_d, ax_m) = plt.subplots(1, 2, figsize=(9.2, 0.9 + 0.38 * k), sharey=True)
     ys = np.arange(len(rows))
     finite = [abs(r[3]) for r in rows if r[3] is not None]
-    clip = max(50.0, 1.2 * float(np.median(finite))) if finite else 50.0
+    reach = max(100.0, 1.5 * max(finite)) if finite else 100.0
     labels = []
     for y, (index, verdict, distance, margin) in zip(ys, rows, strict=True):
         color = colors.get(verdict, "0.5")
@@ -244,16 +244,16 @@ def save_candidate_summary(
             note = " target behind the camera" if verdict == "loses_target" else " not simulated"
             ax_m.text(0.0, y, note, va="center", fontsize=7, color="0.35")
         else:
-            shown = float(np.clip(margin, -clip, clip))
-            ax_m.barh(y, shown, color=color, edgecolor=edge, lw=1.4)
+            ax_m.barh(y, margin, color=color, edgecolor=edge, lw=1.4)
             ax_m.text(0.0, y, f" {margin:.0f} px", va="center", fontsize=7)
         labels.append(f"IK {index}" + (" (chosen)" if mark else ""))
-    ax_m.set_xlim(-1.1 * clip, 1.1 * clip)
+    ax_m.set_xscale("symlog", linthresh=10.0)
+    ax_m.set_xlim(-reach, reach)
     ax_d.set_yticks(ys, labels, fontsize=8)
     ax_d.invert_yaxis()
     ax_d.set_xlabel("joint distance ||q - q_initial|| [rad]", fontsize=8)
     ax_m.axvline(0.0, color="black", lw=0.8)
-    ax_m.set_xlabel("smallest margin along the direct motion [px]", fontsize=8)
+    ax_m.set_xlabel("smallest margin along the direct motion [px] (symlog)", fontsize=8)
     for ax in (ax_d, ax_m):
         ax.tick_params(labelsize=7)
         ax.grid(axis="x", color="0.9", lw=0.6)

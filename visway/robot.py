@@ -3,6 +3,15 @@
 Pinocchio is the kinematic truth. :class:`Robot` wraps a ``pinocchio.Model`` (it never
 patches it) and exports the chain as plain arrays (:class:`KinematicChain`) for the Numba
 kernels, which therefore serve any serial chain of revolute and prismatic joints.
+
+Any fixed-base model is accepted: the chain from the base to the tip frame is extracted
+by :func:`visway.robots.arm_model` (joints off that path locked at neutral, continuous
+joints made revolute), so :attr:`Robot.dof` counts the arm joints only. Inverse
+kinematics: the closed-form solver when one is attached (the A465), the numeric
+enumerator of :mod:`visway.ik_numeric` otherwise.
+
+Default accelerations: 5x the velocity limit per second (``DEFAULT_ACCELERATION_FACTOR``)
+unless given, since URDFs carry no acceleration limits.
 """
 
 from __future__ import annotations
@@ -18,11 +27,14 @@ from numpy.typing import NDArray
 
 from visway.errors import RobotModelError, UnreachablePoseError
 from visway.geometry import as_transform, as_vector
+from visway.ik_numeric import NumericIk, NumericIkSolver
 from visway.limits import JointLimits
+from visway.robots import arm_model, frame_id, read_urdf
 
 __all__ = [
     "A465_ACCELERATION_DEG",
     "A465_URDF",
+    "DEFAULT_ACCELERATION_FACTOR",
     "DEFAULT_CAMERA_IN_FLANGE",
     "JOINT_PRISMATIC",
     "JOINT_REVOLUTE",
@@ -44,6 +56,9 @@ A465_ACCELERATION_DEG = (720.0, 720.0, 720.0, 1430.0, 1430.0, 1430.0)
 DEFAULT_CAMERA_IN_FLANGE: FloatArray = np.array(
     [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.06], [0.0, 0.0, 1.0, 0.04], [0.0, 0.0, 0.0, 1.0]]
 )
+
+#: Acceleration limits default to this many times the velocity limits [1/s].
+DEFAULT_ACCELERATION_FACTOR = 5.0
 
 JOINT_REVOLUTE = 0
 JOINT_PRISMATIC = 1
@@ -77,17 +92,24 @@ class Robot:
     """A serial arm with a camera on its tip frame.
 
     Args:
-        model: The Pinocchio model (serial chain, one DoF per joint).
+        model: The Pinocchio model (fixed base); the chain to ``flange_frame`` is used.
         flange_frame: Name of the tip (flange) frame in the model.
         camera_in_flange: (4, 4) camera pose in the flange frame (eHc). OpenCV camera axes.
-        limits: Joint limits; default from the model, accelerations ``acceleration`` or
-            5x the velocity limit per second.
-        acceleration: Acceleration limits (n,) [rad/s^2] when ``limits`` is not given.
+        limits: Joint limits; default from the model, with ``lower``, ``upper``,
+            ``velocity`` and ``acceleration`` overriding the model's where given.
+        lower: Lower position limits (n,) [rad or m] instead of the model's.
+        upper: Upper position limits (n,) [rad or m] instead of the model's.
+        velocity: Velocity limits (n,) [rad/s or m/s] instead of the model's.
+        acceleration: Acceleration limits (n,) [rad/s^2]; default
+            ``DEFAULT_ACCELERATION_FACTOR`` times the velocity limits.
         ik_solver: Closed-form IK: flange pose (4, 4) -> all solutions (K, n).
+        numeric_ik: Settings of the numeric IK used without ``ik_solver``.
         urdf_path: Where the model came from (recorded in plans).
+        name: Robot name (recorded in plans).
 
     Raises:
-        RobotModelError: Missing frame, non-serial chain, unsupported joint or missing limits.
+        RobotModelError: Missing frame (the message lists the frames), a chain that is
+            not serial, an unsupported joint, or a joint without limits none were given for.
     """
 
     def __init__(
@@ -97,37 +119,41 @@ class Robot:
         camera_in_flange: Any = None,
         *,
         limits: JointLimits | None = None,
+        lower: Any = None,
+        upper: Any = None,
+        velocity: Any = None,
         acceleration: Any = None,
         ik_solver: IkSolver | None = None,
+        numeric_ik: NumericIk | None = None,
         urdf_path: Path | None = None,
         name: str = "robot",
     ) -> None:
-        if not model.existFrame(flange_frame):
-            names = sorted({f.name for f in model.frames})
-            raise RobotModelError(
-                f"frame '{flange_frame}' is not in the model; frames: {', '.join(names)}",
-                received=flange_frame,
-                expected=names,
-            )
+        model = arm_model(model, flange_frame)
         self._model = model
         self._data = model.createData()
         self.name = name
         self.flange_frame = flange_frame
         self.urdf_path = urdf_path
-        self._flange_id = model.getFrameId(flange_frame)
+        self._flange_id = frame_id(model, flange_frame)
         mount = DEFAULT_CAMERA_IN_FLANGE if camera_in_flange is None else camera_in_flange
         self.camera_in_flange = as_transform(mount, "camera_in_flange")
         self.camera_in_flange.setflags(write=False)
         self._ik_solver = ik_solver
-        self._check_serial()
-        self.limits = limits if limits is not None else self._limits_from_model(acceleration)
+        self.numeric_ik = numeric_ik or NumericIk()
+        self._numeric: NumericIkSolver | None = None
+        self.limits = (
+            limits
+            if limits is not None
+            else self._limits_from_model(lower, upper, velocity, acceleration)
+        )
         if self.limits.dof != self.dof:
             raise RobotModelError(
                 f"limits have {self.limits.dof} joints, the model has {self.dof}",
                 received=self.limits.dof,
                 expected=self.dof,
             )
-        self._chain = self._export_chain()
+        self._chain = self._export_chain(self.camera_in_flange)
+        self._flange_chain = self._export_chain(np.eye(4))
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -153,39 +179,48 @@ class Robot:
             RobotModelError: The file is missing or does not parse.
         """
         path = Path(urdf_path)
-        if not path.is_file():
-            raise RobotModelError(
-                f"URDF file not found: {path}", received=str(path), expected="an existing file"
-            )
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise RobotModelError(
-                f"URDF {path} does not parse: {exc}", received=str(path), expected="valid URDF"
-            ) from exc
+        model = read_urdf(path)
         kwargs.setdefault("name", model.name)
         return cls(model, flange_frame, camera_in_flange, urdf_path=path.resolve(), **kwargs)
 
     @classmethod
-    def a465(cls, camera_in_flange: Any = None) -> Robot:
+    def from_name(
+        cls,
+        name: str,
+        flange_frame: str | None = None,
+        camera_in_flange: Any = None,
+        **kwargs: Any,
+    ) -> Robot:
+        """Load a serial arm of ``example-robot-data`` by name (``"ur5"``, ``"panda"`` ...).
+
+        See :func:`visway.robots.load_robot`; ``flange_frame`` defaults to the robot's
+        flange and ``**kwargs`` go to :class:`Robot`.
+
+        Raises:
+            RobotModelError: Unknown name (the message lists the known ones), missing
+                frame or limits, or ``example-robot-data`` not installed.
+        """
+        from visway.robots import load_robot
+
+        return load_robot(name, flange_frame, camera_in_flange, **kwargs)
+
+    @classmethod
+    def a465(cls, camera_in_flange: Any = None, **kwargs: Any) -> Robot:
         """The CRS A465 from the bundled URDF, with its closed-form IK.
 
         Args:
             camera_in_flange: (4, 4) camera mount; default :data:`DEFAULT_CAMERA_IN_FLANGE`.
+            **kwargs: Passed to :class:`Robot` (e.g. tighter ``lower``/``upper`` limits).
 
         Returns:
             The robot.
         """
         from visway.ik_a465 import a465_ik
 
-        return cls.from_urdf(
-            A465_URDF,
-            "flange",
-            camera_in_flange,
-            acceleration=np.radians(A465_ACCELERATION_DEG),
-            ik_solver=a465_ik,
-            name="crs_a465",
-        )
+        kwargs.setdefault("acceleration", np.radians(A465_ACCELERATION_DEG))
+        kwargs.setdefault("ik_solver", a465_ik)
+        kwargs.setdefault("name", "crs_a465")
+        return cls.from_urdf(A465_URDF, "flange", camera_in_flange, **kwargs)
 
     def with_camera(self, camera_in_flange: Any) -> Robot:
         """A copy of this robot with another camera mount (4, 4)."""
@@ -195,6 +230,7 @@ class Robot:
             camera_in_flange,
             limits=self.limits,
             ik_solver=self._ik_solver,
+            numeric_ik=self.numeric_ik,
             urdf_path=self.urdf_path,
             name=self.name,
         )
@@ -214,6 +250,11 @@ class Robot:
     def chain(self) -> KinematicChain:
         """The chain as arrays for the kernels (camera as tip)."""
         return self._chain
+
+    @property
+    def flange_chain(self) -> KinematicChain:
+        """The chain as arrays with the flange as tip (no camera), for IK."""
+        return self._flange_chain
 
     @property
     def has_closed_form_ik(self) -> bool:
@@ -249,21 +290,27 @@ class Robot:
         out: FloatArray = action @ jac_flange
         return out
 
+    @property
+    def numeric_solver(self) -> NumericIkSolver:
+        """The numeric IK enumerator bound to this arm (built on first use)."""
+        if self._numeric is None:
+            self._numeric = self.numeric_ik.bind(self._flange_chain, self.limits)
+        return self._numeric
+
     def ik_solutions(self, flange_in_base: Any) -> FloatArray:
-        """All IK solutions (K, n) [rad] of a flange pose, not filtered by limits.
+        """All IK solutions (K, n) [rad] of a flange pose.
+
+        Closed form when the robot has one (not filtered by limits); otherwise the numeric
+        enumerator (:attr:`numeric_ik`), whose solutions are inside the limits.
 
         Raises:
-            UnreachablePoseError: The pose is out of reach.
-            RobotModelError: The robot has no closed-form solver.
+            UnreachablePoseError: No solution (out of reach, or none inside the limits).
         """
-        if self._ik_solver is None:
-            raise RobotModelError(
-                f"robot '{self.name}' has no closed-form IK solver",
-                received=self.name,
-                expected="a robot with ik_solver",
-            )
         target = as_transform(flange_in_base, "flange_in_base")
-        solutions = self._ik_solver(target)
+        if self._ik_solver is None:
+            solutions = self.numeric_solver(target)
+        else:
+            solutions = self._ik_solver(target)
         if solutions.shape[0] == 0:
             raise UnreachablePoseError(
                 "no IK solution for the flange pose", received=target.tolist(), expected="reach"
@@ -271,57 +318,38 @@ class Robot:
         return solutions
 
     # ----------------------------------------------------------------- internals
-    def _check_serial(self) -> None:
-        model = self._model
-        if model.nq != model.nv:
-            raise RobotModelError(
-                f"model has nq={model.nq} != nv={model.nv}: continuous or free joints are not "
-                "supported",
-                received=(model.nq, model.nv),
-                expected="nq == nv",
-            )
-        for jid in range(1, model.njoints):
-            if model.parents[jid] != jid - 1 or model.joints[jid].nq != 1:
-                raise RobotModelError(
-                    f"joint '{model.names[jid]}' breaks the serial chain (parent "
-                    f"'{model.names[model.parents[jid]]}', nq={model.joints[jid].nq})",
-                    received=model.names[jid],
-                    expected="a serial chain of 1-DoF joints",
-                )
-        parent = self._model.frames[self._flange_id].parentJoint
-        if parent != model.njoints - 1:
-            raise RobotModelError(
-                f"frame '{self.flange_frame}' is attached to joint {parent}, not the last joint",
-                received=parent,
-                expected=model.njoints - 1,
-            )
-
-    def _limits_from_model(self, acceleration: Any) -> JointLimits:
-        model = self._model
-        lower = np.array(model.lowerPositionLimit, dtype=np.float64)
-        upper = np.array(model.upperPositionLimit, dtype=np.float64)
-        velocity = np.array(model.velocityLimit, dtype=np.float64)
+    def _limits_from_model(
+        self, lower: Any, upper: Any, velocity: Any, acceleration: Any
+    ) -> JointLimits:
+        model, n = self._model, self.dof
+        lo = np.array(model.lowerPositionLimit if lower is None else as_vector(lower, n, "lower"))
+        hi = np.array(model.upperPositionLimit if upper is None else as_vector(upper, n, "upper"))
+        vel = np.array(
+            model.velocityLimit if velocity is None else as_vector(velocity, n, "velocity")
+        )
         missing = [
-            model.names[i + 1]
-            for i in range(self.dof)
-            if not (np.isfinite(lower[i]) and np.isfinite(upper[i]) and upper[i] > lower[i])
-            or not (np.isfinite(velocity[i]) and velocity[i] > 0)
+            f"{model.names[i + 1]} ({kind})"
+            for i in range(n)
+            for kind, bad in (
+                ("position", not (np.isfinite(lo[i]) and np.isfinite(hi[i]) and hi[i] > lo[i])),
+                ("velocity", not (np.isfinite(vel[i]) and vel[i] > 0)),
+            )
+            if bad
         ]
         if missing:
             raise RobotModelError(
-                f"joints without position or velocity limits: {', '.join(missing)}; "
-                "give limits explicitly",
+                f"joints without limits in the model: {', '.join(missing)}; give limits explicitly",
                 received=missing,
                 expected="finite limits for every joint",
             )
         acc = (
-            5.0 * velocity
+            DEFAULT_ACCELERATION_FACTOR * vel
             if acceleration is None
-            else as_vector(acceleration, self.dof, "acceleration")
+            else as_vector(acceleration, n, "acceleration")
         )
-        return JointLimits(lower, upper, velocity, acc)
+        return JointLimits(lo, hi, vel, acc)
 
-    def _export_chain(self) -> KinematicChain:
+    def _export_chain(self, tip_in_flange: FloatArray) -> KinematicChain:
         model = self._model
         n = self.dof
         placements = np.zeros((n, 4, 4))
@@ -350,7 +378,7 @@ class Robot:
                     expected="revolute or prismatic joints",
                 )
         frame = model.frames[self._flange_id]
-        tip = frame.placement.homogeneous @ self.camera_in_flange
+        tip = frame.placement.homogeneous @ tip_in_flange
         for arr in (placements, axes, types, tip):
             arr.setflags(write=False)
         return KinematicChain(placements, axes, types, tip)

@@ -17,6 +17,7 @@ from visway.camera import Camera
 from visway.errors import PlanFileError, VisWayError
 from visway.planning.plan import Plan
 from visway.planning.task import Task
+from visway.pose_estimation import ViewEstimates
 from visway.robot import A465_URDF, Robot
 from visway.target import Box, Target
 from visway.trajectory import INTERPOLATION_NAMES
@@ -34,8 +35,19 @@ def _num(value: float | None) -> float | None:
     return float(value)
 
 
-def plan_to_dict(plan: Plan, task: Task) -> dict[str, Any]:
-    """The plan as a ``visway.plan/1`` document (JSON-ready dict)."""
+def plan_to_dict(
+    plan: Plan, task: Task, *, pose_estimation: ViewEstimates | None = None
+) -> dict[str, Any]:
+    """The plan as a ``visway.plan/1`` document (JSON-ready dict).
+
+    Args:
+        plan: The plan.
+        task: Its task.
+        pose_estimation: The image-based pose estimates, when the views came from images.
+
+    Returns:
+        The document.
+    """
     robot, camera = task.robot, task.camera
     doc: dict[str, Any] = {
         "format": PLAN_FORMAT,
@@ -104,6 +116,8 @@ def plan_to_dict(plan: Plan, task: Task) -> dict[str, Any]:
             "goal_candidate": ib.goal_index,
             "damping": ib.damping,
         }
+    if pose_estimation is not None:
+        doc["pose_estimation"] = pose_estimation.to_dict()
     if plan.verification is not None:
         v = plan.verification
         doc["verification"] = {
@@ -118,7 +132,14 @@ def plan_to_dict(plan: Plan, task: Task) -> dict[str, Any]:
     return doc
 
 
-def write_plan(path: str | Path, plan: Plan, task: Task, *, force: bool = False) -> Path:
+def write_plan(
+    path: str | Path,
+    plan: Plan,
+    task: Task,
+    *,
+    force: bool = False,
+    pose_estimation: ViewEstimates | None = None,
+) -> Path:
     """Write ``plan.json`` atomically (temporary file then rename).
 
     Args:
@@ -126,6 +147,7 @@ def write_plan(path: str | Path, plan: Plan, task: Task, *, force: bool = False)
         plan: The plan.
         task: Its task.
         force: Overwrite an existing file.
+        pose_estimation: Image-based pose estimates to record.
 
     Returns:
         The path written.
@@ -141,7 +163,9 @@ def write_plan(path: str | Path, plan: Plan, task: Task, *, force: bool = False)
             expected="a new path or --force",
         )
     dest.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(plan_to_dict(plan, task), indent=1, allow_nan=False)
+    text = json.dumps(
+        plan_to_dict(plan, task, pose_estimation=pose_estimation), indent=1, allow_nan=False
+    )
     fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", dir=dest.parent)
     try:
         with os.fdopen(fd, "w") as handle:

@@ -1,12 +1,16 @@
 """Scenario files (TOML): a task described in a file, validated with errors naming the key.
 
-Layout (all angles in degrees at this edge, lengths in metres)::
+Layout (all angles in degrees at this edge, lengths in metres; the joint values of a
+prismatic joint in ``*_deg`` keys are in metres)::
 
     name = "paper-experiment-1"
     [robot]
     builtin = "crs_a465"              # or: urdf = "path.urdf", flange_frame = "flange"
+                                      # or: name = "ur5" (example-robot-data), flange_frame
     initial_joints_deg = [0, 10, 80, 0, 90, 0]
     camera_in_flange = { translation_m = [0, 0.06, 0.04], rpy_deg = [0, 0, 0] }
+    [robot.limits]                    # optional, each key optional; default the model's
+    lower_deg = [...]                 # also upper_deg, velocity_deg_s, acceleration_deg_s2
     [camera]
     preset = "xc_hr70"                # with focal_length_mm; or width, height, fx, fy, cx, cy
     focal_length_mm = 8.0
@@ -35,8 +39,18 @@ import numpy as np
 from visway.camera import Camera, xc_hr70
 from visway.errors import ScenarioError, VisWayError
 from visway.io._fields import Fields
+from visway.io.image_points import load_task_views
 from visway.planning.task import Task
-from visway.robot import Robot
+from visway.pose_estimation import DEFAULT_MAX_REPROJECTION_PX, ViewEstimates
+from visway.robot import A465_URDF, Robot
+from visway.robots import (
+    KNOWN_ROBOTS,
+    ROBOT_NAMES,
+    arm_model,
+    prismatic_joints,
+    read_urdf,
+    robot_urdf,
+)
 from visway.target import Box, Target
 from visway.trajectory import INTERPOLATION_NAMES
 
@@ -56,29 +70,86 @@ class Scenario:
         task: The validated task.
         source: Where it was read from.
         description: Free text from the file.
+        pose_estimation: The poses estimated from image points, when the views were given
+            as images rather than poses.
     """
 
     task: Task
     source: str
     description: str = ""
+    pose_estimation: ViewEstimates | None = None
+
+
+#: Keys of ``[robot.limits]`` and the :class:`Robot` arguments they set.
+_LIMIT_KEYS = (
+    ("lower_deg", "lower"),
+    ("upper_deg", "upper"),
+    ("velocity_deg_s", "velocity"),
+    ("acceleration_deg_s2", "acceleration"),
+)
+
+
+def _limits(fields: Fields | None, prismatic: np.ndarray) -> dict[str, np.ndarray]:
+    """Limit overrides in SI units (rad, or m for prismatic joints)."""
+    if fields is None:
+        return {}
+    out = {}
+    for key, arg in _LIMIT_KEYS:
+        if fields.has(key):
+            values = fields.vector(key, prismatic.shape[0])
+            out[arg] = np.where(prismatic, values, np.radians(values))
+    fields.done()
+    return out
+
+
+def _named(name: str | None) -> dict[str, str]:
+    return {} if name is None else {"name": name}
 
 
 def _robot(fields: Fields, base_dir: Path) -> tuple[Robot, np.ndarray]:
     mount = fields.optional_pose("camera_in_flange")
-    if fields.has("builtin"):
-        fields.string("builtin", choices=BUILTIN_ROBOTS)
-        robot = Robot.a465(mount)
+    sources = [k for k in ("builtin", "name", "urdf") if fields.has(k)]
+    if len(sources) != 1:
+        raise ScenarioError(
+            "give exactly one of builtin, name (example-robot-data) or urdf"
+            + (f", got {' and '.join(sources)}" if sources else ""),
+            key=fields.key(sources[-1] if sources else "urdf"),
+            received=sources,
+            expected="one of builtin, name, urdf",
+        )
+    kind = sources[0]
+    limit_fields = fields.optional_table("limits")
+    path: Path | None = A465_URDF
+    if kind == "builtin":
+        value = fields.string("builtin", choices=BUILTIN_ROBOTS)
+        flange = "flange"
+    elif kind == "name":
+        value = fields.string("name", choices=ROBOT_NAMES)
+        flange = fields.string("flange_frame", KNOWN_ROBOTS[value].tip_frame)
+        path = None
     else:
-        urdf = fields.string("urdf")
+        value = fields.string("urdf")
         flange = fields.string("flange_frame", "flange")
-        path = Path(urdf) if Path(urdf).is_absolute() else base_dir / urdf
-        try:
-            robot = Robot.from_urdf(path, flange, mount)
-        except VisWayError as exc:
-            raise ScenarioError(
-                str(exc), key=fields.key("urdf"), received=urdf, expected="a loadable URDF"
-            ) from exc
-    q0 = np.radians(fields.vector("initial_joints_deg", robot.dof))
+        path = Path(value) if Path(value).is_absolute() else base_dir / value
+    try:
+        source = robot_urdf(value) if path is None else path
+        overrides = {}
+        if limit_fields is not None:
+            prismatic = prismatic_joints(arm_model(read_urdf(source), flange))
+            overrides = _limits(limit_fields, prismatic)
+        if kind == "builtin":
+            robot = Robot.a465(mount, **overrides)
+        else:
+            name = value if kind == "name" else None
+            robot = Robot.from_urdf(source, flange, mount, **overrides, **_named(name))
+    except ScenarioError:
+        raise
+    except VisWayError as exc:
+        raise ScenarioError(
+            str(exc), key=fields.key(kind), received=value, expected=exc.expected
+        ) from exc
+    values = fields.vector("initial_joints_deg", robot.dof)
+    q0 = np.where(robot.chain.joint_types == 1, values, np.radians(values))
     fields.done()
     return robot, q0
 
@@ -112,9 +183,50 @@ def _camera(fields: Fields) -> Camera:
     return camera
 
 
-def _target(fields: Fields) -> tuple[Target, np.ndarray, np.ndarray]:
-    initial = fields.pose("object_in_camera_initial")
-    desired = fields.pose("object_in_camera_desired")
+def _views(
+    fields: Fields,
+    camera: Camera,
+    base_dir: Path,
+    initial_image: Path | None,
+    desired_image: Path | None,
+) -> tuple[np.ndarray, np.ndarray, ViewEstimates | None]:
+    """The two object views: given as poses, or estimated from image points (PnP)."""
+    spec = fields.optional_table("image_points")
+    if spec is None and initial_image is None and desired_image is None:
+        initial = fields.pose("object_in_camera_initial")
+        desired = fields.pose("object_in_camera_desired")
+        return initial, desired, None
+    if fields.has("object_in_camera_initial") or fields.has("object_in_camera_desired"):
+        raise ScenarioError(
+            "give either object_in_camera_initial/_desired or image_points, not both",
+            key=fields.key("image_points"),
+            expected="one of the two",
+        )
+    if spec is None:
+        raise ScenarioError(
+            "--initial-image/--desired-image need the model points: target.image_points.model",
+            key=fields.key("image_points"),
+            expected='image_points = { model = "model.csv" }',
+        )
+
+    def resolve(value: str) -> Path:
+        return Path(value) if Path(value).is_absolute() else base_dir / value
+
+    model = resolve(spec.string("model"))
+    initial_path = initial_image or resolve(spec.string("initial"))
+    desired_path = desired_image or resolve(spec.string("desired"))
+    threshold = spec.number(
+        "max_reprojection_px", DEFAULT_MAX_REPROJECTION_PX, exclusive_minimum=0.0
+    )
+    if initial_image is not None:
+        spec.raw("initial", None)
+    if desired_image is not None:
+        spec.raw("desired", None)
+    spec.done()
+    return load_task_views(camera, model, initial_path, desired_path, threshold)
+
+
+def _target(fields: Fields) -> Target:
     raw = fields.raw("boxes")
     if not isinstance(raw, list) or not raw:
         raise ScenarioError(
@@ -138,18 +250,25 @@ def _target(fields: Fields) -> tuple[Target, np.ndarray, np.ndarray]:
         box.done()
         boxes.append(Box(size, np.eye(4) if center is None else center))
     fields.done()
-    return Target(tuple(boxes)), initial, desired
+    return Target(tuple(boxes))
 
 
 def parse_scenario(
-    document: Any, base_dir: Path | None = None, source: str = "<memory>"
+    document: Any,
+    base_dir: Path | None = None,
+    source: str = "<memory>",
+    *,
+    initial_image: Path | None = None,
+    desired_image: Path | None = None,
 ) -> Scenario:
     """Build a scenario from a parsed TOML document.
 
     Args:
         document: The parsed mapping.
-        base_dir: Directory relative URDF paths are resolved against.
+        base_dir: Directory relative URDF and CSV paths are resolved against.
         source: Label for messages.
+        initial_image: Image-point CSV of the initial image (overrides the file's).
+        desired_image: Image-point CSV of the reference image (overrides the file's).
 
     Returns:
         The scenario with a validated task.
@@ -168,7 +287,10 @@ def parse_scenario(
     planner_fields = root.optional_table("planner")
     robot, q0 = _robot(robot_fields, base_dir)
     camera = _camera(camera_fields)
-    target, initial, desired = _target(target_fields)
+    initial, desired, estimates = _views(
+        target_fields, camera, base_dir, initial_image, desired_image
+    )
+    target = _target(target_fields)
     interpolation = "joint_linear"
     if planner_fields is not None:
         interpolation = planner_fields.string(
@@ -177,14 +299,25 @@ def parse_scenario(
         planner_fields.done()
     root.done()
     task = Task(robot, camera, target, q0, initial, desired, interpolation, name)
-    return Scenario(task, source, description)
+    return Scenario(task, source, description, estimates)
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(
+    path: str | Path,
+    *,
+    initial_image: Path | None = None,
+    desired_image: Path | None = None,
+) -> Scenario:
     """Read a scenario TOML file, or a built-in one by name (:data:`BUILTIN_SCENARIOS`).
+
+    Args:
+        path: The file, or a built-in scenario name.
+        initial_image: Image-point CSV of the initial image (see ``docs/image-points.md``).
+        desired_image: Image-point CSV of the reference image.
 
     Raises:
         ScenarioError: The file is missing, not TOML, or invalid.
+        InvalidInputError: The image points cannot be trusted for a pose.
     """
     text: str
     if str(path) in BUILTIN_SCENARIOS:
@@ -207,7 +340,9 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(
             f"not valid TOML: {exc}", key=str(path), received=str(path), expected="TOML"
         ) from exc
-    return parse_scenario(document, base, str(path))
+    return parse_scenario(
+        document, base, str(path), initial_image=initial_image, desired_image=desired_image
+    )
 
 
 def builtin_scenario(name: str) -> Scenario:

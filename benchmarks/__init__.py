@@ -1,0 +1,1 @@
+"""Benchmarks of visway (``make bench``); not collected by ``make test``."""

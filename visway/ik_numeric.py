@@ -1,0 +1,487 @@
+"""Numeric inverse kinematics: every solution of a flange pose, for any serial arm.
+
+Deterministic multi-start damped least squares (Levenberg-Marquardt with the error-based
+damping of Sugihara, 2011) on the flange chain of :class:`visway.robot.KinematicChain`,
+compiled with Numba:
+
+* seeds: a scrambled Halton sequence (fixed by ``seed``) inside the joint limits, the
+  same for every pose; a revolute joint whose range exceeds one turn is seeded over one
+  turn around its mid-range;
+* iteration: ``dq = (J^T J + lambda I)^-1 J^T e`` with ``e`` the flange pose error in the
+  flange frame (position [m], rotation vector [rad]) and ``lambda = e^T e / 2 + 1e-12``;
+  steps longer than 0.5 rad (per joint) are scaled down; after each step revolute angles
+  are wrapped to one turn around their mid-range and every joint is clamped to its limits;
+* accepted: position and rotation error both below ``tolerance`` (checked again by
+  forward kinematics once the runs are done);
+* de-duplicated: two solutions are one when every joint differs by less than
+  ``duplicate_tolerance`` (revolute joints modulo 2 pi). With ``turn_equivalents`` each
+  solution then comes back with every ``+- 2 pi k`` variant the limits allow.
+
+Redundant arms (more than 6 joints): one joint (``free_joint``) is swept over ``sweep``
+values across its range and, for each value, the other joints are solved from the seeds
+with that joint held. The solutions therefore spread along the self-motion; when there
+are more than ``max_solutions`` the farthest-point subset (joint space) is kept.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, TypeVar, cast
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from visway._kernels import _camera_jacobian_into, camera_poses
+from visway.errors import InvalidInputError
+from visway.geometry import as_transform
+
+if TYPE_CHECKING:
+    from visway.limits import JointLimits
+    from visway.robot import KinematicChain
+
+__all__ = ["NumericIk", "NumericIkSolver", "halton"]
+
+FloatArray = NDArray[np.float64]
+_F = TypeVar("_F", bound=Callable[..., Any])
+_TWO_PI = 2.0 * math.pi
+
+
+def _jit(fn: _F) -> _F:
+    return cast(_F, njit(cache=True)(fn))
+
+
+@_jit
+def _pose_error(R: FloatArray, p: FloatArray, target: FloatArray, e: FloatArray) -> None:
+    """Flange pose error in the flange frame into ``e`` (6,): ``[R^T dp; log(R^T R*)]``."""
+    for r in range(3):
+        e[r] = (
+            R[0, r] * (target[0, 3] - p[0])
+            + R[1, r] * (target[1, 3] - p[1])
+            + R[2, r] * (target[2, 3] - p[2])
+        )
+    m = np.empty((3, 3))  # M = R^T R*
+    for r in range(3):
+        for c in range(3):
+            m[r, c] = R[0, r] * target[0, c] + R[1, r] * target[1, c] + R[2, r] * target[2, c]
+    _log3(m, e)
+
+
+@_jit
+def _log3(m: FloatArray, e: FloatArray) -> None:
+    """Rotation vector of the rotation ``m`` (3, 3) into ``e[3:6]`` [rad]."""
+    cos = min(1.0, max(-1.0, 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)))
+    angle = math.acos(cos)
+    vx = m[2, 1] - m[1, 2]
+    vy = m[0, 2] - m[2, 0]
+    vz = m[1, 0] - m[0, 1]
+    if angle < 1e-6:
+        e[3], e[4], e[5] = 0.5 * vx, 0.5 * vy, 0.5 * vz
+        return
+    if angle < math.pi - 1e-4:
+        f = angle / (2.0 * math.sin(angle))
+        e[3], e[4], e[5] = f * vx, f * vy, f * vz
+        return
+    # near pi: axis from the symmetric part, its sign from the skew part
+    k = 0
+    if m[1, 1] > m[k, k]:
+        k = 1
+    if m[2, 2] > m[k, k]:
+        k = 2
+    ak = math.sqrt(max(0.0, (m[k, k] - cos) / (1.0 - cos)))
+    axis = np.empty(3)
+    for j in range(3):
+        axis[j] = ak if j == k else (m[j, k] + m[k, j]) / (2.0 * (1.0 - cos) * ak)
+    sign = 1.0 if vx * axis[0] + vy * axis[1] + vz * axis[2] >= 0.0 else -1.0
+    e[3], e[4], e[5] = sign * angle * axis[0], sign * angle * axis[1], sign * angle * axis[2]
+
+
+@_jit
+def _solve_spd(A: FloatArray, b: FloatArray, x: FloatArray) -> None:
+    """Solve ``A x = b`` for a small symmetric positive-definite ``A`` (Cholesky, in place)."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        d = math.sqrt(max(s, 1e-300))
+        A[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * x[k]
+        x[i] = s / A[i, i]
+
+
+@_jit
+def _dls_runs(
+    placements: FloatArray,
+    axes: FloatArray,
+    types: NDArray[np.int64],
+    tip: FloatArray,
+    target: FloatArray,
+    seeds: FloatArray,
+    held: NDArray[np.int64],
+    lower: FloatArray,
+    upper: FloatArray,
+    window: FloatArray,
+    tolerance: float,
+    max_iterations: int,
+    damping: float,
+    max_step: float,
+) -> tuple[FloatArray, FloatArray, NDArray[np.int64]]:
+    """One DLS run per seed row: final joints (S, n), pose errors (S,), iterations (S,).
+
+    Joint ``held[s]`` (if >= 0) keeps its seed value during run ``s``.
+    """
+    S, n = seeds.shape
+    out = np.empty((S, n))
+    errors = np.empty(S)
+    iterations = np.empty(S, dtype=np.int64)
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    tmp = np.empty((3, 3))
+    frames_R = np.empty((n, 3, 3))
+    frames_p = np.empty((n, 3))
+    J = np.empty((6, n))
+    e = np.empty(6)
+    A = np.empty((n, n))
+    g = np.empty(n)
+    dq = np.empty(n)
+    for s in range(S):
+        q = seeds[s].copy()
+        best = np.inf
+        best_k = 0
+        err = np.inf
+        for k in range(max_iterations + 1):
+            _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+            _pose_error(R, p, target, e)
+            ep = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+            er = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
+            err = max(ep, er)
+            if err < tolerance or k == max_iterations:
+                break
+            if err < 0.999 * best:
+                best = err
+                best_k = k
+            elif k - best_k > 12:
+                break  # stalled (a limit or a local minimum)
+            if held[s] >= 0:
+                for r in range(6):
+                    J[r, held[s]] = 0.0
+            lam = damping * (ep * ep + er * er) + 1e-12
+            for i in range(n):
+                acc = 0.0
+                for r in range(6):
+                    acc += J[r, i] * e[r]
+                g[i] = acc
+                for j in range(i + 1):
+                    acc = 0.0
+                    for r in range(6):
+                        acc += J[r, i] * J[r, j]
+                    A[i, j] = acc
+                    A[j, i] = acc
+                A[i, i] += lam
+            _solve_spd(A, g, dq)
+            longest = 0.0
+            for i in range(n):
+                longest = max(longest, abs(dq[i]))
+            scale = max_step / longest if longest > max_step else 1.0
+            for i in range(n):
+                qi = q[i] + scale * dq[i]
+                if types[i] == 0:
+                    qi = window[i] + (qi - window[i]) % (2.0 * math.pi)
+                q[i] = min(upper[i], max(lower[i], qi))
+        out[s] = q
+        errors[s] = err
+        iterations[s] = k
+    return out, errors, iterations
+
+
+@_jit
+def _distinct_rows(q: FloatArray, revolute: NDArray[np.bool_], tol: float) -> NDArray[np.int64]:
+    """Indices of the rows of ``q`` (S, n) that differ from every earlier kept row."""
+    S, n = q.shape
+    kept = np.empty(S, dtype=np.int64)
+    count = 0
+    for s in range(S):
+        new = True
+        for t in range(count):
+            same = True
+            for i in range(n):
+                d = abs(q[s, i] - q[kept[t], i])
+                if revolute[i]:
+                    d = d % (2.0 * math.pi)
+                    d = min(d, 2.0 * math.pi - d)
+                if d >= tol:
+                    same = False
+                    break
+            if same:
+                new = False
+                break
+        if new:
+            kept[count] = s
+            count += 1
+    return kept[:count].copy()
+
+
+@_jit
+def _turn_variants(
+    q: FloatArray, revolute: NDArray[np.bool_], lower: FloatArray, upper: FloatArray
+) -> FloatArray:
+    """Every ``+- 2 pi k`` variant (revolute joints) of each row of ``q`` inside the limits."""
+    S, n = q.shape
+    two_pi = 2.0 * math.pi
+    k_lo = np.zeros((S, n), dtype=np.int64)
+    size = np.ones((S, n), dtype=np.int64)
+    total = 0
+    for s in range(S):
+        rows = 1
+        for i in range(n):
+            if revolute[i]:
+                lo = math.ceil((lower[i] - 1e-9 - q[s, i]) / two_pi)
+                hi = math.floor((upper[i] + 1e-9 - q[s, i]) / two_pi)
+                k_lo[s, i] = lo
+                size[s, i] = max(1, hi - lo + 1)
+                if hi < lo:
+                    k_lo[s, i] = 0
+            rows *= size[s, i]
+        total += rows
+    out = np.empty((total, n))
+    r = 0
+    for s in range(S):
+        rows = 1
+        for i in range(n):
+            rows *= size[s, i]
+        for v in range(rows):
+            rest = v
+            for i in range(n - 1, -1, -1):
+                k = k_lo[s, i] + rest % size[s, i]
+                rest //= size[s, i]
+                out[r, i] = q[s, i] + two_pi * k
+            r += 1
+    return out
+
+
+def halton(count: int, dim: int, seed: int) -> FloatArray:
+    """Scrambled Halton points (count, dim) in [0, 1): one random digit permutation per axis.
+
+    Args:
+        count: Number of points.
+        dim: Dimension (any; axis ``j`` uses the ``j``-th prime as base).
+        seed: Seed of the digit permutations.
+    """
+    rng = np.random.default_rng(seed)
+    primes: list[int] = []
+    candidate = 2
+    while len(primes) < dim:
+        if all(candidate % p for p in primes):
+            primes.append(candidate)
+        candidate += 1
+    out = np.zeros((count, dim))
+    index = np.arange(1, count + 1)
+    for j, base in enumerate(primes):
+        perm = rng.permutation(base)
+        k = index.copy()
+        scale = 1.0 / base
+        for _ in range(math.ceil(45.0 / math.log2(base))):
+            out[:, j] += perm[k % base] * scale
+            k //= base
+            scale /= base
+    return out
+
+
+@dataclass(frozen=True)
+class NumericIk:
+    """Settings of the numeric IK enumerator (see the module text for the method).
+
+    Attributes:
+        restarts: Seeds per pose (per swept value on redundant arms).
+        seed: Seed of the scrambled Halton sequence (same settings, same solutions).
+        tolerance: Accepted flange pose error: position [m] and rotation [rad].
+        max_iterations: DLS iterations per seed.
+        damping: Weight ``w`` of the damping ``lambda = w e^T e + 1e-12``.
+        max_step: Longest joint step per iteration [rad]; longer steps are scaled down.
+        max_solutions: Most distinct solutions (modulo 2 pi) returned; the
+            farthest-point subset is kept when more are found.
+        free_joint: Joint (0-based) swept on redundant arms; default the third joint
+            (index 2: the upper-arm rotation of Panda-like arms).
+        sweep: Values of ``free_joint`` tried (redundant arms only).
+        sweep_restarts: Seeds per swept value (redundant arms; ``restarts`` more seeds
+            run with no joint held).
+        duplicate_tolerance: Per-joint distance [rad] below which two solutions are one.
+        turn_equivalents: Also return the ``+- 2 pi k`` variants inside the limits.
+    """
+
+    restarts: int = 64
+    seed: int = 0
+    tolerance: float = 1e-10
+    max_iterations: int = 100
+    damping: float = 0.05
+    max_step: float = 1.0
+    max_solutions: int = 16
+    free_joint: int | None = None
+    sweep: int = 12
+    sweep_restarts: int = 16
+    duplicate_tolerance: float = 1e-6
+    turn_equivalents: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("restarts", "max_iterations", "max_solutions", "sweep", "sweep_restarts"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidInputError(
+                    f"NumericIk.{name} must be an int >= 1, got {value!r}",
+                    received=value,
+                    expected="int >= 1",
+                )
+        for name in ("tolerance", "duplicate_tolerance", "damping", "max_step"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InvalidInputError(
+                    f"NumericIk.{name} must be finite and > 0, got {value!r}",
+                    received=value,
+                    expected="> 0",
+                )
+
+    def bind(self, chain: KinematicChain, limits: JointLimits) -> NumericIkSolver:
+        """A solver for one arm: ``chain`` must end at the flange (tip = flange frame)."""
+        return NumericIkSolver(self, chain, limits)
+
+
+class NumericIkSolver:
+    """:class:`NumericIk` bound to a flange chain and its limits; call it with a pose.
+
+    Args:
+        settings: The enumerator settings.
+        chain: The flange chain (:attr:`visway.robot.Robot.flange_chain`).
+        limits: Joint limits; solutions are inside them.
+    """
+
+    def __init__(self, settings: NumericIk, chain: KinematicChain, limits: JointLimits) -> None:
+        self.settings = settings
+        self.chain = chain
+        n = int(chain.joint_types.shape[0])
+        if limits.dof != n:
+            raise InvalidInputError(
+                f"limits have {limits.dof} joints, the chain {n}",
+                received=limits.dof,
+                expected=n,
+            )
+        self.dof = n
+        self.revolute = np.asarray(chain.joint_types) == 0
+        self.lower = np.array(limits.lower, dtype=np.float64)
+        self.upper = np.array(limits.upper, dtype=np.float64)
+        centre = 0.5 * (self.lower + self.upper)
+        self.window = np.where(self.revolute, centre - math.pi, -np.inf)
+        free = settings.free_joint
+        if free is not None and not 0 <= free < n:
+            raise InvalidInputError(
+                f"NumericIk.free_joint must be in [0, {n}), got {free}",
+                received=free,
+                expected=f"0..{n - 1}",
+            )
+        self.free_joint = -1 if n <= 6 else (min(2, n - 1) if free is None else free)
+        lo = np.where(self.revolute, np.maximum(self.lower, centre - math.pi), self.lower)
+        hi = np.where(self.revolute, np.minimum(self.upper, centre + math.pi), self.upper)
+        unit = halton(settings.restarts, n, settings.seed)
+        blocks = [lo + unit * (hi - lo)]
+        held = [np.full(settings.restarts, -1, dtype=np.int64)]
+        if self.free_joint >= 0:
+            j, m = self.free_joint, settings.sweep_restarts
+            values = lo[j] + (np.arange(settings.sweep) + 0.5) / settings.sweep * (hi[j] - lo[j])
+            for value in values:
+                block = blocks[0][:m].copy()
+                block[:, j] = value
+                blocks.append(block)
+                held.append(np.full(m, j, dtype=np.int64))
+        self.seeds: FloatArray = np.ascontiguousarray(np.concatenate(blocks))
+        self.held: NDArray[np.int64] = np.concatenate(held)
+
+    def __call__(self, flange_in_base: Any) -> FloatArray:
+        """All solutions (K, n) [rad] of a flange pose (4, 4) inside the limits; K may be 0."""
+        return self.solve(flange_in_base)
+
+    def solve(self, flange_in_base: Any, hints: Any = None) -> FloatArray:
+        """All solutions of a flange pose, inside the limits.
+
+        Args:
+            flange_in_base: (4, 4) flange pose in the base frame.
+            hints: Optional extra seeds (m, n) [rad] tried before the fixed ones (e.g.
+                the previous solutions along a path).
+
+        Returns:
+            (K, n) joint solutions [rad], sorted; K = 0 when none was found.
+        """
+        target = np.ascontiguousarray(as_transform(flange_in_base, "flange_in_base"))
+        seeds, held = self.seeds, self.held
+        if hints is not None:
+            extra = np.asarray(hints, dtype=np.float64).reshape(-1, self.dof)
+            seeds = np.concatenate([np.clip(extra, self.lower, self.upper), seeds])
+            held = np.concatenate([np.full(extra.shape[0], -1, dtype=np.int64), held])
+        c = self.chain
+        q, err, _ = _dls_runs(
+            c.placements, c.axes, c.joint_types, c.tip, target, seeds, held,
+            self.lower, self.upper, self.window,
+            self.settings.tolerance, self.settings.max_iterations, self.settings.damping,
+            self.settings.max_step,
+        )  # fmt: skip
+        q = q[err < self.settings.tolerance]
+        q = self._distinct(q)
+        q = self._checked(q, target)
+        if self.settings.turn_equivalents:
+            q = self._turns(q)
+        order = np.lexsort(np.round(q, 6).T[::-1]) if q.shape[0] else np.zeros(0, int)
+        out: FloatArray = q[order]
+        return out
+
+    # ----------------------------------------------------------------- internals
+    def _gap(self, a: FloatArray, b: FloatArray) -> FloatArray:
+        """Per-joint distance (..., n) of ``a`` and ``b``, revolute joints modulo 2 pi."""
+        d = np.abs(a - b)
+        wrapped = np.minimum(d % _TWO_PI, _TWO_PI - d % _TWO_PI)
+        out: FloatArray = np.where(self.revolute, wrapped, d)
+        return out
+
+    def _distinct(self, q: FloatArray) -> FloatArray:
+        """Drop repeated solutions; keep the farthest-point subset of ``max_solutions``."""
+        sols = q[_distinct_rows(q, self.revolute, self.settings.duplicate_tolerance)]
+        limit = self.settings.max_solutions
+        if sols.shape[0] <= limit:
+            return sols
+        chosen = [0]
+        gap = np.linalg.norm(self._gap(sols, sols[0]), axis=1)
+        while len(chosen) < limit:
+            nxt = int(np.argmax(gap))
+            chosen.append(nxt)
+            gap = np.minimum(gap, np.linalg.norm(self._gap(sols, sols[nxt]), axis=1))
+        out: FloatArray = sols[sorted(chosen)]
+        return out
+
+    def _checked(self, q: FloatArray, target: FloatArray) -> FloatArray:
+        """Keep the rows whose forward kinematics reach ``target`` (re-check)."""
+        if q.shape[0] == 0:
+            return q
+        c = self.chain
+        poses = camera_poses(c.placements, c.axes, c.joint_types, c.tip, np.ascontiguousarray(q))
+        slack = 10.0 * self.settings.tolerance
+        ok = np.max(np.abs(poses - target), axis=(1, 2)) <= slack
+        out: FloatArray = q[ok]
+        return out
+
+    def _turns(self, q: FloatArray) -> FloatArray:
+        """Every ``+- 2 pi k`` variant of each row inside the limits (the row included)."""
+        out: FloatArray = _turn_variants(q, self.revolute, self.lower, self.upper)
+        return out
