@@ -503,6 +503,42 @@ def dls_inverse(J, epsilon, damping_max, use_dls):
 
 
 @njit(cache=True)
+def _damping(J, epsilon, damping_max, use_dls):
+    """Smallest singular value of J (via the smaller Gram matrix) and the DLS damping mu^2."""
+    gram = J @ J.T if J.shape[1] >= J.shape[0] else J.T @ J
+    s_min = np.sqrt(max(np.linalg.eigvalsh(gram)[0], 0.0))
+    mu2 = 0.0
+    if use_dls and s_min < epsilon:
+        ratio = s_min / epsilon
+        mu2 = (1.0 - ratio * ratio) * damping_max * damping_max
+    return s_min, mu2
+
+
+@njit(cache=True)
+def _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls):
+    """``J^# v`` with the damped least-squares inverse, without an SVD.
+
+    ``J^T (J J^T + mu^2 I)^-1 v`` (or ``(J^T J + mu^2 I)^-1 J^T v`` for fewer joints than
+    6), which equals :func:`dls_inverse` ``@ v``; exact pseudo-inverse when mu = 0 and J has
+    full rank. Falls back to the SVD form where the plain pseudo-inverse meets rank loss.
+    """
+    if mu2 == 0.0 and s_min < 1e-9:
+        inv, _ = dls_inverse(J, epsilon, damping_max, use_dls)
+        return inv @ v
+    m = J.shape[0]
+    n = J.shape[1]
+    if n >= m:
+        gram = J @ J.T
+        for i in range(m):
+            gram[i, i] += mu2
+        return J.T @ np.linalg.solve(gram, v)
+    gram = J.T @ J
+    for i in range(n):
+        gram[i, i] += mu2
+    return np.linalg.solve(gram, J.T @ v)
+
+
+@njit(cache=True)
 def ibvs_run(
     placements,
     axes,
@@ -598,7 +634,7 @@ def ibvs_run(
             L[2 * j + 1, 4] = -x * y
             L[2 * j + 1, 5] = -x
         rms[k] = np.sqrt(err2 / P)
-        Jinv, s_min = dls_inverse(J, epsilon, damping_max, use_dls)
+        s_min, mu2 = _damping(J, epsilon, damping_max, use_dls)
         sig[k] = s_min
         if k == 0:
             initial_rms = rms[0]
@@ -642,9 +678,7 @@ def ibvs_run(
         v = np.linalg.solve(A, b)
         for i in range(6):
             v[i] = -gain * v[i]
+        qdot = _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls)
         for i in range(n):
-            acc = 0.0
-            for c in range(6):
-                acc += Jinv[i, c] * v[c]
-            q[i] += dt * acc
+            q[i] += dt * qdot[i]
     return path[: k + 1].copy(), rms[: k + 1].copy(), sig[: k + 1].copy(), status, k
