@@ -95,19 +95,28 @@ def as_transform(value: Any, name: str, tolerance: float = ROTATION_TOLERANCE) -
         raise ShapeError(
             f"{name} must have shape (4, 4), got {arr.shape}", received=arr.shape, expected=(4, 4)
         )
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise InvalidInputError(
             f"{name} has non-finite entries", received=arr.tolist(), expected="finite"
         )
-    if not np.allclose(arr[3], [0.0, 0.0, 0.0, 1.0], atol=1e-12):
+    last = arr[3]
+    if abs(last[0]) + abs(last[1]) + abs(last[2]) + abs(last[3] - 1.0) > 1e-12:
         raise InvalidInputError(
             f"{name} last row must be [0, 0, 0, 1], got {arr[3].tolist()}",
             received=arr[3].tolist(),
             expected=[0.0, 0.0, 0.0, 1.0],
         )
     rot = arr[:3, :3]
-    ortho = float(np.linalg.norm(rot.T @ rot - np.eye(3)))
-    det = float(np.linalg.det(rot))
+    gram = rot.T @ rot
+    gram[0, 0] -= 1.0
+    gram[1, 1] -= 1.0
+    gram[2, 2] -= 1.0
+    ortho = float(np.sqrt((gram * gram).sum()))
+    det = float(
+        rot[0, 0] * (rot[1, 1] * rot[2, 2] - rot[1, 2] * rot[2, 1])
+        - rot[0, 1] * (rot[1, 0] * rot[2, 2] - rot[1, 2] * rot[2, 0])
+        + rot[0, 2] * (rot[1, 0] * rot[2, 1] - rot[1, 1] * rot[2, 0])
+    )
     if ortho > tolerance or abs(det - 1.0) > tolerance:
         raise InvalidRotationError(
             f"{name} rotation block is not a rotation: |R^T R - I| = {ortho:.3g}, det = {det:.6g}"
@@ -115,8 +124,9 @@ def as_transform(value: Any, name: str, tolerance: float = ROTATION_TOLERANCE) -
             received={"orthonormality_error": ortho, "det": det},
             expected=f"|R^T R - I| <= {tolerance:g} and det = 1",
         )
-    u, _, vt = np.linalg.svd(rot)
-    arr[:3, :3] = u @ vt
+    if ortho > 1e-14:  # re-orthonormalise only what is not already a rotation to rounding
+        u, _, vt = np.linalg.svd(rot)
+        arr[:3, :3] = u @ vt
     arr[3] = [0.0, 0.0, 0.0, 1.0]
     return arr
 

@@ -70,6 +70,8 @@ class PoseChain:
     ) -> PoseChain:
         """Run eqs. (1)-(5) for a robot at ``q_initial`` (n,) [rad]."""
         flange0 = robot.flange_pose(q_initial)
-        obj = object_in_base(flange0, robot.camera_in_flange, object_in_camera_initial)
-        flange1 = desired_flange_pose(obj, robot.camera_in_flange, object_in_camera_desired)
-        return cls(obj, flange0, flange1, flange1 @ robot.camera_in_flange)
+        mount = robot.camera_in_flange
+        obj = flange0 @ mount @ as_transform(object_in_camera_initial, "object_in_camera_initial")
+        desired = as_transform(object_in_camera_desired, "object_in_camera_desired")
+        flange1 = obj @ inverse(desired) @ inverse(mount)
+        return cls(obj, flange0, flange1, flange1 @ mount)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -100,13 +101,21 @@ class Task:
                 )
 
     def pose_chain(self) -> PoseChain:
-        """Eqs. (1)-(5) for this task."""
+        """Eqs. (1)-(5) for this task (computed once)."""
+        return self._pose_chain
+
+    def checker(self) -> VisibilityChecker:
+        """A visibility checker for this task's target in the base frame (built once)."""
+        return self._checker
+
+    @cached_property
+    def _pose_chain(self) -> PoseChain:
         return PoseChain.compute(
             self.robot, self.q_initial, self.object_in_camera_initial, self.object_in_camera_desired
         )
 
-    def checker(self) -> VisibilityChecker:
-        """A visibility checker for this task's target in the base frame."""
+    @cached_property
+    def _checker(self) -> VisibilityChecker:
         return VisibilityChecker(
             self.robot, self.camera, self.target, self.pose_chain().object_in_base
         )
