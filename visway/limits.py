@@ -21,7 +21,7 @@ def _vector(value: Any, name: str) -> FloatArray:
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class JointLimits:
     """Per-joint limits, all arrays of shape (n,).
 

@@ -44,7 +44,7 @@ def desired_flange_pose(
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PoseChain:
     """Result of the pose chain for one task.
 

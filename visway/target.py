@@ -24,7 +24,7 @@ _CORNERS = np.array(
 )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Box:
     """An oriented box.
 
@@ -63,7 +63,7 @@ class Box:
         return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Target:
     """A union of boxes rigidly attached to the object frame.
 

@@ -37,7 +37,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VisibilityReport:
     """Verdict for one sampled trajectory.
 

@@ -110,7 +110,7 @@ class IbvsOptions:
                 )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class IbvsResult:
     """A virtual IBVS run.
 

@@ -18,7 +18,7 @@ FloatArray = NDArray[np.float64]
 VERDICTS = ("out_of_limits", "interpolation_failed", "loses_target", "visible")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Candidate:
     """One IK solution of the desired flange pose and what became of it.
 
@@ -46,7 +46,7 @@ class Candidate:
     detail: str = ""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class IbvsSummary:
     """What the virtual IBVS run did (filled when waypoints were needed).
 
@@ -70,7 +70,7 @@ class IbvsSummary:
     path: FloatArray | None = field(default=None, repr=False)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Verification:
     """Independent re-check of a plan with the reference implementation.
 
@@ -93,7 +93,7 @@ class Verification:
     passed: bool
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Plan:
     """A motion to send to the controller, and the evidence that it keeps the target in view.
 

@@ -46,7 +46,7 @@ def view_margin(camera: Camera, target: Target, object_in_camera: FloatArray) ->
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Task:
     """Everything one plan needs. Validated on construction.
 
