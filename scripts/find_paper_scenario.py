@@ -10,20 +10,31 @@ that reproduces what it reports:
   every in-limit IK solution loses the target, while the target stays well inside the
   smaller image in the initial and the desired view.
 
-A scenario is a vector of continuous parameters (:data:`PARAMS`): the initial joints, the
-camera mount, where the cube sits under the overhead camera, where the desired camera
-sits around the cube and the lens. The objective (:func:`evaluate`) is a set of terms,
-each normalised so that 0 is the hard requirement and 1 is "comfortably robust"; it is
-``-sum(log(1 - min(t_i, 0))) + 0.5 * min_i min(t_i, 1) + 0.1 * mean_i min(t_i, 1)``
-(plus a small bonus when the nearest in-limit solution is a losing one), positive iff
-every requirement holds. The search is random sampling, then (1+1)-ES with the 1/5
-success rule from the best samples (random restarts), then a polish with the lens
-rounded. Everything uses one fixed seed, so a run with the same flags is reproducible.
+A scenario is a vector of 21 continuous parameters (:data:`PARAMS`): the initial joints
+(q1 = 0), the camera mount, where the cube sits under the overhead camera, where the
+desired camera sits around the cube, and the lens. :class:`Evaluator` turns it into terms
+(:data:`REQ`), each normalised so that 0 is the hard requirement and 1 is "comfortably
+robust". The score is
+``3 * sum(min(g_i, 0)) - sum(log(1 - min(v_j, 0))) + 0.5 * min_k min(t_k, 1)
++ 0.1 * mean_k min(t_k, 1)`` with ``g`` the geometry terms (:data:`GEOMETRY`), ``v`` the
+limit/visibility terms and ``t`` all of them, plus a small bonus when the nearest in-limit
+solution is a losing one (never achieved so far). It is positive iff every requirement
+holds; 0.6 means every term is comfortable. Margins along the paths are the library's
+pixel margins where the target is visible and a smooth angular stand-in where it is not
+(:func:`path_margins`), so the search has a slope to follow even when vertices go
+behind the camera.
+
+The search: uniform random samples, then restarts of a plain CMA-ES (half from the best
+samples, half from fresh random points), then a CMA-ES polish with the lens rounded to
+0.5 mm. One fixed seed, evaluation counts (not wall time) as budget: a run with the same
+flags is reproducible. ``--write`` rounds the result to the TOML precision (4 decimals
+for metres, 2 for degrees) and re-verifies the written files with the real planner.
 
 Run (from the repository root)::
 
     .venv/bin/python scripts/find_paper_scenario.py                # search and report
     .venv/bin/python scripts/find_paper_scenario.py --write        # ... and write TOMLs
+    .venv/bin/python scripts/find_paper_scenario.py --found --write  # TOMLs, no search
     .venv/bin/python scripts/find_paper_scenario.py --verify-only  # check shipped TOMLs
 """
 
@@ -110,14 +121,47 @@ REQ = {
     "object_z_m": (0.10, 0.15),  # cube centre height: 0.1 = resting on the base plane
     "camera_z_m": (0.15, 0.25),  # desired camera height above the base plane
 }
+#: The result of the default search (seed 20240607, 100017 evaluations, about 10 min on
+#: two cores): the source of the shipped TOML files. ``--found`` writes from these.
+FOUND_PARAMS: dict[str, float] = {
+    "q2_deg": 19.642142323588715,
+    "q3_deg": 29.46600719657738,
+    "q4_deg": -13.549182038504739,
+    "q5_deg": 92.4074765567218,
+    "q6_deg": 157.28262535113515,
+    "mount_x_m": 0.05,
+    "mount_y_m": 0.025180949729871727,
+    "mount_z_m": 0.0,
+    "mount_tilt_x_deg": 24.863232372528834,
+    "mount_tilt_y_deg": -23.904089614952515,
+    "obj_dist_m": 0.5969705904778472,
+    "obj_off_x_m": 0.04828302215324132,
+    "obj_off_y_m": 0.01504256697436393,
+    "obj_yaw_deg": 95.3838926202531,
+    "des_dist_m": 0.7850020188618463,
+    "des_azimuth_deg": -158.20993673335818,
+    "des_elevation_deg": 40.91428804762229,
+    "des_roll_deg": -146.59821597045368,
+    "des_off_x_m": -0.0006962101264794823,
+    "des_off_y_m": -0.01805096216382651,
+    "focal_mm": 4.0,
+}
+
 SEVERE = -1000.0  # clip for -inf margins (vertex behind the camera)
 #: Term value for every visibility term of an unreachable goal; below any reachable one
 #: (a reachable term is at worst about -1000 / 9, i.e. -4.7 after the log compression).
 UNREACHABLE = -200.0
 #: Terms that describe the task family rather than the outcome; weighted linearly.
 GEOMETRY = frozenset(
-    {"out_of_plane_deg", "in_plane_deg", "overhead_deg", "object_z_m", "camera_z_m",
-     "q0_limit_deg", "view2_px"}
+    {
+        "out_of_plane_deg",
+        "in_plane_deg",
+        "overhead_deg",
+        "object_z_m",
+        "camera_z_m",
+        "q0_limit_deg",
+        "view2_px",
+    }
 )
 GEOMETRY_WEIGHT = 3.0
 
@@ -198,7 +242,12 @@ def view_margin(camera: Camera, object_in_camera: np.ndarray) -> float:
     return float(
         np.min(
             np.minimum.reduce(
-                [pix[:, 0] - m, camera.width - m - pix[:, 0], pix[:, 1] - m, camera.height - m - pix[:, 1]]
+                [
+                    pix[:, 0] - m,
+                    camera.width - m - pix[:, 0],
+                    pix[:, 1] - m,
+                    camera.height - m - pix[:, 1],
+                ]
             )
         )
     )
@@ -217,7 +266,7 @@ class Evaluation:
 def _frame_params(dq: np.ndarray, velocity: np.ndarray, fps: float) -> np.ndarray:
     """Path parameters s in [0, 1] of the camera frames of each straight path (K, F)."""
     durations = np.max(np.abs(dq) / velocity, axis=1)
-    frames = int(math.ceil(float(durations.max()) * fps)) + 1
+    frames = math.ceil(float(durations.max()) * fps) + 1
     t = np.arange(frames) / fps
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(durations[:, None] > 0, t[None, :] / durations[:, None], 1.0)
@@ -239,9 +288,9 @@ def path_margins(points_in_camera: np.ndarray, camera: Camera) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         u = camera.fx * x / z + camera.cx
         v = camera.fy * y / z + camera.cy
-        pix = np.minimum.reduce(
-            [u - m, camera.width - m - u, v - m, camera.height - m - v]
-        ).min(axis=-1)
+        pix = np.minimum.reduce([u - m, camera.width - m - u, v - m, camera.height - m - v]).min(
+            axis=-1
+        )
     pix = np.where(np.all(z > camera.near_m, axis=-1), pix, -np.inf)
     # Angular stand-in (principal point centred, as for the XC-HR70 preset).
     tu = math.atan((camera.width / 2 - m) / camera.fx)
@@ -434,9 +483,10 @@ def cma_es(
         mean = mean + sigma * y_w
         c_inv_sqrt = (vecs / d) @ vecs.T
         ps = (1 - cs) * ps + math.sqrt(cs * (2 - cs) * mueff) * (c_inv_sqrt @ y_w)
-        hsig = np.linalg.norm(ps) / math.sqrt(1 - (1 - cs) ** (2 * (gen + 1))) < (
-            1.4 + 2 / (n + 1)
-        ) * chi_n
+        hsig = (
+            np.linalg.norm(ps) / math.sqrt(1 - (1 - cs) ** (2 * (gen + 1)))
+            < (1.4 + 2 / (n + 1)) * chi_n
+        )
         pc = (1 - cc) * pc + hsig * math.sqrt(cc * (2 - cc) * mueff) * y_w
         cov = (
             (1 - c1 - cmu) * cov
@@ -554,10 +604,10 @@ DESC_1 = (
     "XC-HR70 with a {f:g} mm lens."
 )
 DESC_2 = (
-    "Section V.E of Chan, Croft and Little: experiment 1 with a {f:g} mm lens ({k:g}x, field "
-    "of view {fov:.0f} % smaller). With joint-space linear interpolation every in-limit IK "
-    "solution loses the cube, although it is fully visible in the initial and desired views; "
-    "waypoints from virtual IBVS are needed."
+    "Section V.E of Chan, Croft and Little: experiment 1 with a {f:g} mm lens ({k:g}x: the "
+    "field of view shrinks by {fov:.0f} % in angle, {ext:.0f} % in image-plane extent). With "
+    "joint-space linear interpolation every in-limit IK solution loses the cube, although it "
+    "is fully visible in the initial and desired views, so waypoints are needed."
 )
 
 
@@ -573,7 +623,8 @@ def write_tomls(x: np.ndarray, ev: Evaluation, out_dir: Path) -> tuple[Path, Pat
     p1 = out_dir / "paper_experiment_1.toml"
     p2 = out_dir / "paper_experiment_2.toml"
     p1.write_text(scenario_toml(b, 1, f1, DESC_1.format(oop=oop, inp=inp, f=f1)))
-    p2.write_text(scenario_toml(b, 2, f2, DESC_2.format(f=f2, k=FOCAL_FACTOR, fov=fov)))
+    ext = 100.0 * (1.0 - f1 / f2)
+    p2.write_text(scenario_toml(b, 2, f2, DESC_2.format(f=f2, k=FOCAL_FACTOR, fov=fov, ext=ext)))
     return p1, p2
 
 
@@ -615,9 +666,7 @@ def verify(path1: str, path2: str) -> bool:
     except NoVisiblePlanError as exc:
         cands = exc.partial or ()
         print(candidate_table(cands))
-        good = exc.reason == "all_candidates_lose_target" and all(
-            not c.visible for c in cands
-        )
+        good = exc.reason == "all_candidates_lose_target" and all(not c.visible for c in cands)
         ok &= good
         print(f"experiment 2 properties: {'OK' if good else 'FAILED'}")
     from visway.planning.task import view_margin as task_view_margin
@@ -675,6 +724,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robustness", type=int, default=500, help="perturbation trials")
     ap.add_argument("--no-nearest-preference", action="store_true")
     ap.add_argument("--params", type=Path, help="skip the search: JSON of parameters")
+    ap.add_argument("--found", action="store_true", help="skip the search: FOUND_PARAMS")
     ap.add_argument("--save-params", type=Path, help="write the best parameters as JSON")
     ap.add_argument("--write", action="store_true", help="write the two TOML files")
     ap.add_argument("--out-dir", type=Path, default=DATA)
@@ -684,8 +734,9 @@ def main(argv: list[str] | None = None) -> int:
     p2 = args.out_dir / "paper_experiment_2.toml"
     if args.verify_only:
         return 0 if verify(str(p1), str(p2)) else 1
-    if args.params:
-        x = np.array([json.loads(args.params.read_text())[n] for n in NAMES])
+    if args.params or args.found:
+        given = json.loads(args.params.read_text()) if args.params else FOUND_PARAMS
+        x = np.array([given[n] for n in NAMES])
         ev = Evaluator()(x)
     else:
         x, ev, _, stats = search(args)

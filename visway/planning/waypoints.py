@@ -18,6 +18,7 @@ from visway.planning.ibvs import IbvsOptions, IbvsResult, desired_normalised_poi
 from visway.planning.plan import Candidate, IbvsSummary, Plan
 from visway.planning.task import Task
 from visway.planning.verify import verify_motion
+from visway.robot import Robot
 from visway.trajectory import Interpolator, Trajectory
 from visway.visibility import VisibilityChecker, VisibilityReport
 
@@ -130,6 +131,16 @@ def _segment_failures(traj: Trajectory, report: VisibilityReport) -> list[int]:
     return sorted(segments)
 
 
+def _segments_out_of_limits(traj: Trajectory, robot: Robot) -> list[int]:
+    """Indices of segments with a sample outside the joint position limits."""
+    lim = robot.limits
+    bad = np.flatnonzero(np.any((traj.q < lim.lower - 1e-9) | (traj.q > lim.upper + 1e-9), 1))
+    idx = traj.waypoint_indices
+    return sorted(
+        {min(max(int(np.searchsorted(idx, s, side="right")) - 1, 0), len(idx) - 2) for s in bad}
+    )
+
+
 def plan_with_waypoints(
     task: Task,
     candidates: tuple[Candidate, ...],
@@ -191,6 +202,7 @@ def plan_with_waypoints(
     last = path.shape[0] - 1
     indices = [0, last]
     check_fps = camera.fps * (verify_factor or 1.0)
+    last_error: InterpolationError | None = None
     for _depth in range(opts.max_depth + 1):
         waypoints = path[indices]
         try:
@@ -200,9 +212,16 @@ def plan_with_waypoints(
             report = checker.report(traj.q)
             failing = _segment_failures(dense, checker.report(dense.q))
             if not robot.limits.within(dense.q):
+                failing = sorted(set(failing) | set(_segments_out_of_limits(dense, robot)))
+        except InterpolationError as exc:
+            # split only the segment the interpolator could not produce, when it says which
+            last_error = exc
+            segment = exc.received.get("segment") if isinstance(exc.received, dict) else None
+            traj, report = None, None
+            if isinstance(segment, int) and 0 <= segment < len(indices) - 1:
+                failing = [segment]
+            else:
                 failing = list(range(len(indices) - 1))
-        except InterpolationError:
-            traj, report, failing = None, None, list(range(len(indices) - 1))
         if traj is not None and report is not None and not failing:
             return _finish(
                 task,
@@ -231,9 +250,11 @@ def plan_with_waypoints(
         if new_indices == indices:
             break
         indices = new_indices
+    because = f"; last interpolation error: {last_error}" if last_error is not None else ""
     raise NoVisiblePlanError(
         f"the waypoint recursion stopped after {len(indices) - 2} waypoints without a visible "
-        f"motion (depth limit {opts.max_depth})",
+        f"motion (depth limit {opts.max_depth}, or segments between neighbouring IBVS points "
+        f"still lose the target){because}",
         reason="recursion_limit",
         partial={"ibvs": ibvs, "waypoints": path[indices]},
         received=len(indices) - 2,
