@@ -112,7 +112,7 @@ def damping_comparison(task: Task) -> str:
         lines.append(
             f"    {'damped least squares' if use_dls else 'plain pseudo-inverse':<21}: "
             f"{run.outcome} at iteration {run.iterations}, min singular value "
-            f"{run.min_singular_value:.4f}, largest joint step {run.max_joint_step_rad:.4f} rad, "
+            f"{run.min_singular_value:.2g}, largest joint step {run.max_joint_step_rad:.4f} rad, "
             f"final error {run.pixel_rms[-1]:.3f} px"
         )
     return "\n".join(lines)

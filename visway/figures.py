@@ -58,11 +58,12 @@ def image_trajectory_axes(
         ax.plot(px[:, j, 0], px[:, j, 1], "-", lw=0.9, color=colors[j])
         ax.plot(px[0, j, 0], px[0, j, 1], "o", ms=3.5, color="tab:green")
         ax.plot(px[-1, j, 0], px[-1, j, 1], "s", ms=3.5, color="tab:blue")
-    if margins is not None:
-        bad = ~(np.asarray(margins) >= 0)
-        if np.any(bad):
-            pts = px[bad].reshape(-1, 2)
-            ax.plot(pts[:, 0], pts[:, 1], ".", ms=1.5, color="red")
+    if margins is not None and np.any(~(np.asarray(margins) >= 0)):
+        # mark in red each vertex sample outside the allowed region (the exits)
+        u, v = pixels[..., 0], pixels[..., 1]
+        outside = (u < m) | (u > w - m) | (v < m) | (v > h - m)
+        outside &= depth > camera.near_m
+        ax.plot(pixels[outside][:, 0], pixels[outside][:, 1], ".", ms=2.5, color="red")
     ax.set_xlim(-0.15 * w, 1.15 * w)
     ax.set_ylim(1.15 * h, -0.15 * h)
     ax.set_aspect("equal")

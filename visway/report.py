@@ -28,7 +28,9 @@ def candidate_table(candidates: tuple[Candidate, ...], chosen: int | None = None
     lines = [header, "-" * len(header)]
     for c in candidates:
         q = " ".join(f"{v:7.1f}" for v in np.degrees(c.q))
-        mark = " <- chosen" if c.index == chosen else ""
+        mark = ""
+        if c.index == chosen:
+            mark = " <- chosen" if c.visible else " <- goal, reached through waypoints"
         lines.append(
             f"{c.index:>2}  {q:<44} {'ok' if c.within_limits else 'OUT':<7} "
             f"{('yes' if c.visible else 'no') if c.min_margin_px is not None else '-':<8} "
@@ -50,7 +52,7 @@ def plan_summary(plan: Plan) -> str:
         ib = plan.ibvs
         lines.append(
             f"  virtual IBVS: {ib.outcome} after {ib.iterations} iterations, "
-            f"{ib.path_points} path points, min singular value {ib.min_singular_value:.4f}, "
+            f"{ib.path_points} path points, min singular value {ib.min_singular_value:.2g}, "
             f"final error {ib.final_pixel_error:.3f} px"
         )
         lines.append(
