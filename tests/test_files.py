@@ -173,7 +173,7 @@ def test_plan_with_missing_urdf(planned, tmp_path: Path) -> None:  # type: ignor
 def test_cli_plan_check_and_tamper(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out"
     assert main(["plan", str(EXAMPLE), "--out", str(out)]) == 0
-    assert "chosen" in capsys.readouterr().out
+    assert "reached through waypoints" in capsys.readouterr().out
     assert main(["plan", str(EXAMPLE), "--out", str(out)]) == 2  # exists, no --force
     assert "force" in capsys.readouterr().err
     assert main(["check", str(out / "plan.json")]) == 0
