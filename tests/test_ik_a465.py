@@ -10,6 +10,12 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from visway._kernels import (
+    A465_IK_NOT_CLEAN,
+    _a465_wrap,
+    a465_ik_kernel,
+    transform_is_clean,
+)
 from visway.dh import A465_DH, dh_forward, dh_link_transform
 from visway.errors import (
     InvalidInputError,
@@ -18,7 +24,16 @@ from visway.errors import (
     UnreachablePoseError,
 )
 from visway.geometry import as_transform
-from visway.ik_a465 import A465_IK_TOLERANCE, A465_REACH, _flange_pose, a465_ik
+from visway.ik_a465 import (
+    _KERNEL_PARAMS,
+    A465_IK_TOLERANCE,
+    A465_REACH,
+    _flange_pose,
+    _is_clean_transform,
+    _wrap,
+    a465_ik,
+    a465_ik_reference,
+)
 
 D1 = A465_DH[0].d
 A2 = A465_DH[1].a
@@ -255,3 +270,194 @@ def test_nearly_orthonormal_rotation_is_repaired() -> None:
     assert solutions.shape == (8, 6)
     assert_valid(solutions, as_transform(noisy, "noisy"))
     assert min(joint_distance(s, GENERIC[2]) for s in solutions) < 1e-6
+
+
+# ----------------------------------------------------------------------- kernel vs reference
+def on_axis_joints(q1: float = 1.2, q5: float = 0.8) -> np.ndarray:
+    q2 = 0.4
+    q3 = -math.asin(A2 * math.sin(q2) / D4) - q2  # a2 s2 + d4 s23 = 0
+    return np.array([q1, q2, q3, 0.3, q5, -0.6])
+
+
+SINGULAR = {
+    "q=0": np.zeros(6),
+    "q5=0": np.array([0.3, 0.4, 0.5, 0.7, 0.0, -0.2]),
+    "q5=pi": np.array([0.3, 0.4, 0.5, 0.7, np.pi, -0.2]),
+    "stretched": np.array([0.2, 0.5, 0.0, 0.3, 0.4, 0.5]),
+    "stretched+q5=0": np.array([0.2, 0.5, 0.0, 0.3, 0.0, 0.5]),
+    "folded": np.array([0.2, 0.5, np.pi, 0.3, 0.4, 0.5]),
+    "wrist on axis": on_axis_joints(),
+    "wrist on axis+q5=0": on_axis_joints(q5=0.0),
+    "q1=pi": np.array([np.pi, 0.4, 0.5, np.pi, 0.6, np.pi]),
+    "q=-pi/2": np.full(6, -np.pi / 2),
+}
+
+
+def assert_twins(value: object) -> None:
+    """a465_ik and a465_ik_reference: the same rows in the same order, or the same error."""
+    try:
+        reference = a465_ik_reference(value)  # type: ignore[arg-type]
+    except UnreachablePoseError as expected:
+        with pytest.raises(UnreachablePoseError) as info:
+            a465_ik(value)  # type: ignore[arg-type]
+        assert str(info.value) == str(expected)
+        assert info.value.received == pytest.approx(expected.received, abs=1e-12)
+        assert info.value.expected == expected.expected
+        return
+    got = a465_ik(value)  # type: ignore[arg-type]
+    assert got.dtype == np.float64 and got.flags.c_contiguous
+    assert got.shape == reference.shape
+    # Angles wrapped to (-pi, pi]: compare modulo 2 pi (a 1-ulp difference at pi flips sign).
+    assert joint_distance(got, reference) <= 1e-12
+
+
+@settings(max_examples=300, deadline=None)
+@given(joints)
+def test_kernel_matches_reference_on_fk_poses(q: np.ndarray) -> None:
+    assert_twins(fk(q))
+
+
+unit = st.floats(min_value=-1.0, max_value=1.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.tuples(unit, unit, unit, unit).filter(lambda v: sum(x * x for x in v) > 1e-3),
+    st.tuples(unit, unit, unit),
+)
+def test_kernel_matches_reference_on_random_poses(
+    quaternion: tuple[float, float, float, float], position: tuple[float, float, float]
+) -> None:
+    # Random rotation and a position in a box around the workspace (some out of reach).
+    w, x, y, z = np.array(quaternion) / np.linalg.norm(quaternion)
+    target = np.eye(4)
+    target[:3, :3] = pin.Quaternion(w, x, y, z).toRotationMatrix()
+    target[:3, 3] = np.array(position) * (A2 + D4 + D6) + [0.0, 0.0, D1]
+    assert_twins(target)
+
+
+@pytest.mark.parametrize("q", SINGULAR.values(), ids=SINGULAR.keys())
+def test_kernel_matches_reference_on_singular_poses(q: np.ndarray) -> None:
+    target = fk(q)
+    assert_twins(target)
+    assert_valid(a465_ik(target), target)
+
+
+def test_kernel_matches_reference_at_reach_limits() -> None:
+    target = fk(SINGULAR["stretched"])
+    centre = wrist_centre(target) - [0.0, 0.0, D1]
+    direction = centre / np.linalg.norm(centre)
+    for step in (1e-12, -1e-12, 1e-10, 1e-9, -1e-6):
+        moved = target.copy()
+        moved[:3, 3] += step * direction
+        assert_twins(moved)
+
+
+class SubArray(np.ndarray):
+    """An ndarray subclass: not taken by the kernel fast path."""
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda t: t.tolist(),
+        lambda t: t.astype(np.float32),
+        lambda t: pin.SE3(t),
+        lambda t: np.asfortranarray(t),
+        lambda t: np.pad(t, 1)[1:5, 1:5],
+        lambda t: t.astype(">f8"),
+        lambda t: t.view(SubArray),
+        lambda t: t + np.r_[np.zeros((3, 4)), [[0.0, 0.0, 0.0, 1e-13]]],
+        lambda t: t + np.pad(1e-9 * np.arange(9.0).reshape(3, 3), ((0, 1), (0, 1))),
+    ],
+    ids=["list", "float32", "SE3", "fortran", "strided", "big-endian", "subclass", "row", "noisy"],
+)
+def test_kernel_matches_reference_on_other_input_forms(make: object) -> None:
+    target = fk(GENERIC[1])
+    assert_twins(make(target))  # type: ignore[operator]
+
+
+def test_read_only_input() -> None:
+    target = fk(GENERIC[0])
+    target.flags.writeable = False
+    assert_twins(target)
+
+
+@pytest.mark.parametrize(
+    "value",
+    [
+        np.eye(3),
+        np.zeros(16),
+        np.diag([2.0, 1.0, 1.0, 1.0]),
+        np.diag([-1.0, 1.0, 1.0, 1.0]),
+        np.full((4, 4), np.nan),
+        np.r_[np.zeros((3, 4)), [[0.5, 0.0, 0.0, 1.0]]] + np.eye(4),
+        [["a"] * 4] * 4,
+    ],
+)
+def test_reference_raises_like_kernel(value: object) -> None:
+    with pytest.raises(Exception) as expected:
+        a465_ik_reference(value)  # type: ignore[arg-type]
+    with pytest.raises(type(expected.value)) as info:
+        a465_ik(value)  # type: ignore[arg-type]
+    assert str(info.value) == str(expected.value)
+
+
+def test_results_are_fresh_arrays() -> None:
+    target = fk(GENERIC[2])
+    first = a465_ik(target)
+    second = a465_ik(target)
+    assert not np.shares_memory(first, second)
+    first[:] = 0.0
+    np.testing.assert_array_equal(second, a465_ik(target))
+    four = a465_ik(fk(SINGULAR["stretched"]))
+    assert four.shape == (4, 6) and four.flags.c_contiguous
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    joints,
+    st.lists(unit, min_size=12, max_size=12),
+    st.sampled_from([0.0, 1e-14, 1e-13, 3e-13, 1e-12, 3e-12, 1e-11]),
+    st.sampled_from([0.0, 1e-13, -1.0]),
+)
+def test_kernel_fast_path_check_matches_reference(
+    q: np.ndarray, noise: list[float], scale: float, last: float
+) -> None:
+    # Perturbations around the 1e-12 orthonormality threshold, and of the last row.
+    target = fk(q)
+    target[:3] += scale * np.array(noise).reshape(3, 4)
+    target[3, 3] += last
+    clean = _is_clean_transform(target.tolist())
+    if scale <= 1e-14 and last == 0.0:
+        assert clean
+    status = a465_ik_kernel(target, np.empty((8, 6)), _KERNEL_PARAMS, True)
+    assert (status == A465_IK_NOT_CLEAN) == (not clean)
+    assert transform_is_clean(target, 1e-12) == clean
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [np.nan, np.inf, -np.inf],
+)
+def test_kernel_fast_path_rejects_non_finite(bad: float) -> None:
+    target = fk(GENERIC[0])
+    for index in np.ndindex(3, 4):
+        broken = target.copy()
+        broken[index] = bad
+        assert not _is_clean_transform(broken.tolist())
+        status = a465_ik_kernel(broken, np.empty((8, 6)), _KERNEL_PARAMS, True)
+        assert status == A465_IK_NOT_CLEAN
+        assert not transform_is_clean(broken, 1e-12)
+
+
+wrap_angles = st.floats(min_value=-1e6, max_value=1e6) | st.sampled_from(
+    [0.0, -0.0, math.pi, -math.pi, 2 * math.pi, -2 * math.pi, 3 * math.pi, -3 * math.pi]
+)
+
+
+@settings(max_examples=500, deadline=None)
+@given(wrap_angles)
+def test_kernel_wrap_matches_reference(angle: float) -> None:
+    got, expected = _a465_wrap(angle), _wrap(angle)
+    assert got == expected and math.copysign(1.0, got) == math.copysign(1.0, expected)

@@ -682,3 +682,204 @@ def ibvs_run(
         for i in range(n):
             q[i] += dt * qdot[i]
     return path[: k + 1].copy(), rms[: k + 1].copy(), sig[: k + 1].copy(), status, k
+
+
+# ----------------------------------------------------------------------------- A465 closed-form IK
+# Twin of :func:`visway.ik_a465.a465_ik_reference` (pure Python ``math``): same algorithm, branch
+# order, tolerances, singular handling and FK check of every candidate. The scalar ``np.*`` calls
+# lower to the same libm functions as ``math.*`` (``hypot`` is libm's here, CPython has its own:
+# they can differ by 1 ulp). ``params`` is ``_KERNEL_PARAMS`` of :mod:`visway.ik_a465`; the DH
+# constants come in as data, not globals, so the on-disk cache never holds a stale table.
+A465_IK_NO_CANDIDATE = 0
+A465_IK_UNREACHABLE = -1
+A465_IK_NOT_CLEAN = -2
+
+
+@njit(cache=True, inline="always")
+def _a465_wrap(angle):
+    """``angle`` wrapped to ``(-pi, pi]``: CPython's ``math.remainder(angle, 2 pi) + 0.0``."""
+    two_pi = 2.0 * np.pi
+    absx = abs(angle)
+    m = np.fmod(absx, two_pi)
+    c = two_pi - m
+    if m < c:
+        r = m
+    elif m > c:
+        r = -c
+    else:  # half way: the even multiple
+        r = m - 2.0 * np.fmod(0.5 * (absx - m), two_pi)
+    wrapped = np.copysign(1.0, angle) * r + 0.0  # + 0.0 turns -0.0 into 0.0
+    return wrapped + two_pi if wrapped <= -np.pi else wrapped
+
+
+@njit(cache=True, inline="always")
+def _a465_is_clean(pose, ortho):
+    """Finite, last row exactly ``[0, 0, 0, 1]``, rotation orthonormal to ``ortho``, det > 0."""
+    if pose[3, 0] != 0.0 or pose[3, 1] != 0.0 or pose[3, 2] != 0.0 or pose[3, 3] != 1.0:
+        return False
+    a, b, c, x = pose[0, 0], pose[0, 1], pose[0, 2], pose[0, 3]
+    d, e, f, y = pose[1, 0], pose[1, 1], pose[1, 2], pose[1, 3]
+    g, h, i, z = pose[2, 0], pose[2, 1], pose[2, 2], pose[2, 3]
+    # A non-finite entry makes the sum non-finite (inf - inf is nan).
+    if not np.isfinite(a + b + c + d + e + f + g + h + i + x + y + z):
+        return False
+    if (
+        abs(a * a + d * d + g * g - 1.0) > ortho
+        or abs(b * b + e * e + h * h - 1.0) > ortho
+        or abs(c * c + f * f + i * i - 1.0) > ortho
+        or abs(a * b + d * e + g * h) > ortho
+        or abs(a * c + d * f + g * i) > ortho
+        or abs(b * c + e * f + h * i) > ortho
+    ):
+        return False
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return det > 0.0
+
+
+@njit(cache=True, inline="always")
+def _a465_arm(q1, q2, q3, d1, a2, d4):
+    """``R_03`` rows 0-1, ``(sin, cos)(q2 + q3)`` and the wrist centre [m] (``_arm``)."""
+    c1, s1 = np.cos(q1), np.sin(q1)
+    c2, s2 = np.cos(q2), np.sin(q2)
+    c23, s23 = np.cos(q2 + q3), np.sin(q2 + q3)
+    reach = a2 * s2 + d4 * s23
+    return (
+        -c1 * c23,
+        s1,
+        c1 * s23,
+        -s1 * c23,
+        -c1,
+        s1 * s23,
+        s23,
+        c23,
+        c1 * reach,
+        s1 * reach,
+        d1 + a2 * c2 + d4 * c23,
+    )
+
+
+@njit(cache=True, inline="always")
+def _a465_reproduces(arm, q4, q5, q6, d6, pose, tol):
+    """Whether the flange pose of ``arm`` and joints 4-6 matches ``pose`` to ``tol`` (FK check).
+
+    ``_pose_from_arm`` and ``_close`` of the reference: max abs entry error of rows 0-2.
+    """
+    u0, u1, u2, v0, v1, v2, s23, c23, xw, yw, zw = arm
+    c4, s4 = np.cos(q4), np.sin(q4)
+    c5, s5 = np.cos(q5), np.sin(q5)
+    cf, sf = -np.cos(q6), -np.sin(q6)  # cos, sin of q6 + pi
+    b00, b01, b02 = c5 * cf, -c5 * sf, -s5
+    b20, b21, b22 = s5 * cf, -s5 * sf, c5
+    w00, w01, w02 = c4 * b00 - s4 * sf, c4 * b01 - s4 * cf, c4 * b02
+    w10, w11, w12 = s4 * b00 + c4 * sf, s4 * b01 + c4 * cf, s4 * b02
+    t02 = u0 * w02 + u1 * w12 + u2 * b22
+    t12 = v0 * w02 + v1 * w12 + v2 * b22
+    t22 = s23 * w02 + c23 * b22
+    # max() of the 12 errors, with Python's max semantics (keep the first unless larger)
+    worst = abs(u0 * w00 + u1 * w10 + u2 * b20 - pose[0, 0])
+    for err in (
+        abs(u0 * w01 + u1 * w11 + u2 * b21 - pose[0, 1]),
+        abs(t02 - pose[0, 2]),
+        abs(xw + d6 * t02 - pose[0, 3]),
+        abs(v0 * w00 + v1 * w10 + v2 * b20 - pose[1, 0]),
+        abs(v0 * w01 + v1 * w11 + v2 * b21 - pose[1, 1]),
+        abs(t12 - pose[1, 2]),
+        abs(yw + d6 * t12 - pose[1, 3]),
+        abs(s23 * w00 + c23 * b20 - pose[2, 0]),
+        abs(s23 * w01 + c23 * b21 - pose[2, 1]),
+        abs(t22 - pose[2, 2]),
+        abs(zw + d6 * t22 - pose[2, 3]),
+    ):
+        if err > worst:
+            worst = err
+    return worst <= tol
+
+
+@njit(cache=True)
+def a465_ik_kernel(pose, out, params, check):
+    """All verified, distinct A465 IK solutions of a flange pose (4, 4) into ``out`` (8, 6).
+
+    ``params``: d1, a2, d4, d6 [m], elbow, axis and wrist tolerances, IK (FK check) tolerance,
+    fast-path orthonormality tolerance. With ``check`` the pose must be clean (see
+    ``_a465_is_clean``), else nothing is solved. Returns the number of rows written (1-8),
+    ``A465_IK_NO_CANDIDATE`` (0), ``A465_IK_UNREACHABLE`` (wrist centre outside the reachable
+    shell) or ``A465_IK_NOT_CLEAN``.
+    """
+    d1, a2, d4, d6 = params[0], params[1], params[2], params[3]
+    elbow_tol, axis_tol, wrist_tol, ik_tol = params[4], params[5], params[6], params[7]
+    if check and not _a465_is_clean(pose, params[8]):
+        return A465_IK_NOT_CLEAN
+    pi = np.pi
+    half_pi = 0.5 * np.pi
+    r00, r02, px = pose[0, 0], pose[0, 2], pose[0, 3]
+    r10, r12, py = pose[1, 0], pose[1, 2], pose[1, 3]
+    r20, r22, pz = pose[2, 0], pose[2, 2], pose[2, 3]
+
+    # ---- position: wrist centre, joints 1-3
+    xw = px - d6 * r02
+    yw = py - d6 * r12
+    zw = pz - d6 * r22
+    rho = np.hypot(xw, yw)
+    height = zw - d1
+    cos3 = (rho * rho + height * height - a2 * a2 - d4 * d4) / (2.0 * a2 * d4)
+    if abs(cos3) > 1.0 - elbow_tol:
+        if abs(cos3) > 1.0 + elbow_tol:
+            return A465_IK_UNREACHABLE
+        cos3 = np.copysign(1.0, cos3)
+    sin3 = np.sqrt(1.0 - cos3 * cos3)
+    n_elbows = 1 if sin3 == 0.0 else 2
+    q1 = _a465_wrap(np.arctan2(yw, xw)) if rho > axis_tol else 0.0
+
+    count = 0
+    for branch in range(2):
+        q1b = q1 if branch == 0 else _a465_wrap(q1 + pi)
+        branch_sign = 1.0 if branch == 0 else -1.0
+        c1 = np.cos(q1b)
+        s1 = np.sin(q1b)
+        to_wrist = np.arctan2(-height, c1 * xw + s1 * yw)
+        for elbow in range(n_elbows):
+            elbow_sign = 1.0 if elbow == 0 else -1.0
+            s3 = branch_sign * elbow_sign * sin3
+            q3 = _a465_wrap(np.arctan2(s3, cos3))
+            q2 = _a465_wrap(to_wrist - np.arctan2(d4 * s3, a2 + d4 * cos3) + half_pi)
+            arm = _a465_arm(q1b, q2, q3, d1, a2, d4)
+            u0, v0, s23, c23 = arm[0], arm[3], arm[6], arm[7]
+            u2, v2 = arm[2], arm[5]
+            w00 = u0 * r00 + v0 * r10 + s23 * r20
+            w10 = s1 * r00 - c1 * r10
+            w20 = u2 * r00 + v2 * r10 + c23 * r20
+            w02 = u0 * r02 + v0 * r12 + s23 * r22
+            w12 = s1 * r02 - c1 * r12
+            w22 = u2 * r02 + v2 * r12 + c23 * r22
+            # ---- orientation: R_36 = Rz(q4) Ry(-q5) Rz(q6 + pi), joints 4-6
+            sin5 = np.hypot(w02, w12)
+            q5 = np.arctan2(sin5, w22)
+            q4 = _a465_wrap(np.arctan2(-w12, -w02)) if sin5 > wrist_tol else 0.0
+            c4 = np.cos(q4)
+            s4 = np.sin(q4)
+            m00 = np.cos(q5) * (c4 * w00 + s4 * w10) + np.sin(q5) * w20
+            m10 = c4 * w10 - s4 * w00
+            q6 = _a465_wrap(np.arctan2(m10, m00) - pi)
+            for flip in range(2):
+                if flip == 0:
+                    q4w, q5w, q6w = q4, q5, q6
+                else:
+                    q4w, q5w, q6w = _a465_wrap(q4 + pi), _a465_wrap(-q5), _a465_wrap(q6 + pi)
+                if _a465_reproduces(arm, q4w, q5w, q6w, d6, pose, ik_tol):
+                    out[count, 0] = q1b
+                    out[count, 1] = q2
+                    out[count, 2] = q3
+                    out[count, 3] = q4w
+                    out[count, 4] = q5w
+                    out[count, 5] = q6w
+                    count += 1
+    return count
+
+
+@njit(cache=True)
+def transform_is_clean(pose, ortho):
+    """Whether a (4, 4) pose needs no validation or repair (see ``_a465_is_clean``).
+
+    Finite, last row exactly ``[0, 0, 0, 1]``, rotation orthonormal to ``ortho``, det > 0.
+    """
+    return _a465_is_clean(pose, ortho)

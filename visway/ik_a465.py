@@ -10,8 +10,10 @@ The arm has no shoulder or elbow offset and a spherical wrist (see
   (wrist not flipped or flipped, ``(q4 + pi, -q5, q6 + pi)``).
 
 That gives up to 8 solutions. Every one is checked against the forward kinematics of
-the DH table before it is returned. The code is scalar :mod:`math` on Python floats
-(no NumPy or Pinocchio calls in the solver) because it runs inside planning loops.
+the DH table before it is returned. :func:`a465_ik` runs the solver as a Numba kernel
+(:func:`visway._kernels.a465_ik_kernel`, a few microseconds per pose, since it runs inside
+planning loops); :func:`a465_ik_reference` is its plain twin in scalar :mod:`math` on
+Python floats, and the tests check that the two agree.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from visway._kernels import A465_IK_NOT_CLEAN, A465_IK_UNREACHABLE, a465_ik_kernel
 from visway.dh import A465_DH
 from visway.errors import UnreachablePoseError
 from visway.geometry import as_transform
@@ -30,6 +33,7 @@ __all__ = [
     "A465_IK_TOLERANCE",
     "A465_REACH",
     "a465_ik",
+    "a465_ik_reference",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -58,6 +62,23 @@ _AXIS_TOLERANCE = 1e-10
 _WRIST_TOLERANCE = 1e-10
 #: Max orthonormality error of an ndarray input taken without re-orthonormalisation.
 _FAST_PATH_ORTHO = 1e-12
+
+#: Geometry and tolerances for :func:`visway._kernels.a465_ik_kernel`, in its order.
+_KERNEL_PARAMS = np.array(
+    [
+        _D1,
+        _A2,
+        _D4,
+        _D6,
+        _ELBOW_TOLERANCE,
+        _AXIS_TOLERANCE,
+        _WRIST_TOLERANCE,
+        A465_IK_TOLERANCE,
+        _FAST_PATH_ORTHO,
+    ],
+    dtype=np.float64,
+)
+_KERNEL_PARAMS.flags.writeable = False
 
 _Pose = tuple[float, float, float, float, float, float, float, float, float, float, float, float]
 _Joints = tuple[float, float, float, float, float, float]
@@ -106,18 +127,85 @@ def a465_ik(flange_in_base: ArrayLike) -> FloatArray:
             ``|a2 - d4| <= |p_w - p_shoulder| <= a2 + d4`` (see :data:`A465_REACH`),
             or no candidate reproduces the pose.
     """
+    out = np.empty((8, 6), dtype=np.float64)
+    pose: Any = flange_in_base
+    count: int = A465_IK_NOT_CLEAN
+    # Fast path: the kernel itself checks that the pose is an exact transform (finite, last
+    # row [0, 0, 0, 1], rotation orthonormal to 1e-12); anything else is validated (and
+    # re-orthonormalised) by as_transform first, as in a465_ik_reference.
+    if type(pose) is np.ndarray and pose.dtype == np.float64 and pose.shape == (4, 4):
+        count = a465_ik_kernel(pose, out, _KERNEL_PARAMS, True)
+    if count == A465_IK_NOT_CLEAN:
+        pose = as_transform(pose, "flange_in_base")
+        count = a465_ik_kernel(pose, out, _KERNEL_PARAMS, False)
+    if count == 8:
+        return out
+    if count > 0:
+        return out[:count]
+    rows: list[float] = pose[:3].ravel().tolist()
+    flat: _Pose = tuple(rows)  # type: ignore[assignment]
+    if count == A465_IK_UNREACHABLE:
+        raise _reach_error(_wrist_distance(flat))
+    raise _no_candidate_error(flat)
+
+
+def a465_ik_reference(flange_in_base: ArrayLike) -> FloatArray:
+    """Pure-Python twin of :func:`a465_ik`: scalar :mod:`math` on Python floats, no Numba.
+
+    Same inputs, solutions (in the same order), tolerances and errors as :func:`a465_ik`,
+    which runs the same algorithm as a Numba kernel; the rows are bit-identical for about 99%
+    of poses and within about 1e-14 rad otherwise (CPython's ``math.hypot`` and libm's can
+    differ by 1 ulp). About 25 us per pose.
+
+    Args:
+        flange_in_base: Flange pose (DH frame 6) in the base (DH frame 0), a (4, 4)
+            homogeneous transform [m] (or a ``pinocchio.SE3``).
+
+    Returns:
+        Joint solutions, shape (K, 6) with 1 <= K <= 8, float64 [rad].
+
+    Raises:
+        ShapeError: The input is not (4, 4).
+        InvalidInputError: Non-numeric or non-finite entries, or a bad last row.
+        InvalidRotationError: The rotation block is not a rotation.
+        UnreachablePoseError: The wrist centre is out of reach, or no candidate
+            reproduces the pose.
+    """
     pose = _pose_tuple(flange_in_base)
     solutions = _solve(pose)
     if not solutions:
-        raise UnreachablePoseError(
-            f"no IK candidate reproduces the flange pose to {A465_IK_TOLERANCE:g}",
-            received=[list(pose[0:4]), list(pose[4:8]), list(pose[8:12])],
-            expected=f"a pose reproduced to {A465_IK_TOLERANCE:g}",
-        )
+        raise _no_candidate_error(pose)
     return np.array(solutions, dtype=np.float64)
 
 
 # --------------------------------------------------------------------------- internals
+def _reach_error(distance: float) -> UnreachablePoseError:
+    """The error for a wrist centre ``distance`` [m] from the shoulder, out of reach."""
+    low, high = A465_REACH
+    return UnreachablePoseError(
+        f"wrist centre is {distance:.6g} m from the shoulder; the reachable range is "
+        f"[{low:.6g}, {high:.6g}] m",
+        received=distance,
+        expected=A465_REACH,
+    )
+
+
+def _no_candidate_error(pose: _Pose) -> UnreachablePoseError:
+    """The error for a pose (12 floats, row-major) that no IK candidate reproduces."""
+    return UnreachablePoseError(
+        f"no IK candidate reproduces the flange pose to {A465_IK_TOLERANCE:g}",
+        received=[list(pose[0:4]), list(pose[4:8]), list(pose[8:12])],
+        expected=f"a pose reproduced to {A465_IK_TOLERANCE:g}",
+    )
+
+
+def _wrist_distance(pose: _Pose) -> float:
+    """Distance [m] of the wrist centre of a pose (12 floats) from the shoulder, as in _solve."""
+    _, _, r02, px, _, _, r12, py, _, _, r22, pz = pose
+    rho = math.hypot(px - _D6 * r02, py - _D6 * r12)
+    return math.hypot(rho, pz - _D6 * r22 - _D1)
+
+
 def _pose_tuple(value: Any) -> _Pose:
     """The top three rows of a validated flange pose, flattened row-major (12 floats).
 
@@ -178,14 +266,7 @@ def _solve(pose: _Pose) -> list[_Joints]:
     cos3 = (rho * rho + height * height - _A2 * _A2 - _D4 * _D4) / (2.0 * _A2 * _D4)
     if abs(cos3) > 1.0 - _ELBOW_TOLERANCE:
         if abs(cos3) > 1.0 + _ELBOW_TOLERANCE:
-            distance = math.hypot(rho, height)
-            low, high = A465_REACH
-            raise UnreachablePoseError(
-                f"wrist centre is {distance:.6g} m from the shoulder; the reachable range is "
-                f"[{low:.6g}, {high:.6g}] m",
-                received=distance,
-                expected=A465_REACH,
-            )
+            raise _reach_error(math.hypot(rho, height))
         cos3 = math.copysign(1.0, cos3)
     sin3 = math.sqrt(1.0 - cos3 * cos3)
     # Distinct solutions without pairwise comparison: the two shoulder branches differ by
