@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import math
@@ -66,10 +67,8 @@ def test_scenario_fuzz(data: st.DataObject) -> None:
         path = data.draw(st.sampled_from(paths))
         doc = _set(doc, path, data.draw(garbage))
     COUNTS["scenario"] += 1
-    try:
+    with contextlib.suppress(VisWayError):
         parse_scenario(doc)
-    except VisWayError:
-        pass
 
 
 @pytest.fixture(scope="module")
@@ -94,10 +93,8 @@ def test_plan_file_fuzz(plan_text: str, tmp_path: Path, data: st.DataObject) -> 
     file = tmp_path / "fuzz.json"
     file.write_text(json.dumps(doc, allow_nan=True, default=str))
     COUNTS["plan"] += 1
-    try:
+    with contextlib.suppress(PlanFileError):
         load_plan_file(file)
-    except PlanFileError:
-        pass
 
 
 @settings(
@@ -114,10 +111,8 @@ def test_truncated_files(plan_text: str, tmp_path: Path, cut: float) -> None:
     plan_file.write_text(plan_text[: int(len(plan_text) * cut)])
     COUNTS["truncated"] += 1
     for loader, path in ((load_scenario, scenario), (load_plan_file, plan_file)):
-        try:
+        with contextlib.suppress(VisWayError):
             loader(path)  # type: ignore[operator]
-        except VisWayError:
-            pass
 
 
 @settings(

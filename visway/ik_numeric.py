@@ -1,30 +1,34 @@
 """Numeric inverse kinematics: every solution of a flange pose, for any serial arm.
 
-Deterministic multi-start damped least squares (Levenberg-Marquardt with the error-based
-damping of Sugihara, 2011) on the flange chain of :class:`visway.robot.KinematicChain`,
-compiled with Numba:
+Deterministic multi-start damped least squares on the flange chain
+(:attr:`visway.robot.Robot.flange_chain`), compiled with Numba:
 
-* seeds: a scrambled Halton sequence (fixed by ``seed``) inside the joint limits, the
-  same for every pose; a revolute joint whose range exceeds one turn is seeded over one
+* seeds: scrambled Halton points (fixed by ``seed``) inside the joint limits, the same
+  for every pose; a revolute joint whose range exceeds one turn is seeded over the one
   turn around its mid-range;
-* iteration: ``dq = (J^T J + lambda I)^-1 J^T e`` with ``e`` the flange pose error in the
-  flange frame (position [m], rotation vector [rad]) and ``lambda = e^T e / 2 + 1e-12``;
-  steps longer than 0.5 rad (per joint) are scaled down; after each step revolute angles
-  are wrapped to one turn around their mid-range and every joint is clamped to its limits;
-* accepted: position and rotation error both below ``tolerance`` (checked again by
-  forward kinematics once the runs are done);
+* step: ``dq = (J^T J + lambda I)^-1 J^T e`` with ``e`` the flange pose error in the
+  flange frame (position [m], rotation vector [rad]), ``J`` the flange Jacobian in the
+  same frame and the error-based damping ``lambda = damping * e^T e + 1e-12``
+  (Levenberg-Marquardt after Sugihara, 2011: Gauss-Newton near a solution); a step longer
+  than ``max_step`` on some joint is scaled down; revolute angles are then wrapped to the
+  turn around their mid-range and every joint is clamped to its limits;
+* accepted: position and rotation error below ``tolerance``, then checked again by
+  forward kinematics;
 * de-duplicated: two solutions are one when every joint differs by less than
-  ``duplicate_tolerance`` (revolute joints modulo 2 pi). With ``turn_equivalents`` each
-  solution then comes back with every ``+- 2 pi k`` variant the limits allow.
+  ``duplicate_tolerance`` (revolute joints modulo 2 pi); with ``turn_equivalents``
+  each one comes back with every ``+- 2 pi k`` variant its limits allow (a full turn of a
+  joint is another motion for the interpolating controller).
 
-Redundant arms (more than 6 joints): one joint (``free_joint``) is swept over ``sweep``
-values across its range and, for each value, the other joints are solved from the seeds
-with that joint held. The solutions therefore spread along the self-motion; when there
-are more than ``max_solutions`` the farthest-point subset (joint space) is kept.
+Redundant arms (more than 6 joints): besides ``restarts`` free runs, one joint
+(``free_joint``) is held at ``sweep`` values spread over its range while the others are
+solved (``sweep_restarts`` seeds each), so the solutions spread along the self-motion;
+of more than ``max_solutions`` distinct ones the farthest-point subset (joint space) is
+kept.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -99,33 +103,6 @@ def _log3(m: FloatArray, e: FloatArray) -> None:
 
 
 @_jit
-def _solve_spd(A: FloatArray, b: FloatArray, x: FloatArray) -> None:
-    """Solve ``A x = b`` for a small symmetric positive-definite ``A`` (Cholesky, in place)."""
-    n = A.shape[0]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= A[j, k] * A[j, k]
-        d = math.sqrt(max(s, 1e-300))
-        A[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= A[i, k] * A[j, k]
-            A[i, j] = s / d
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= A[i, k] * x[k]
-        x[i] = s / A[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, n):
-            s -= A[k, i] * x[k]
-        x[i] = s / A[i, i]
-
-
-@_jit
 def _dls_runs(
     placements: FloatArray,
     axes: FloatArray,
@@ -159,7 +136,6 @@ def _dls_runs(
     e = np.empty(6)
     A = np.empty((n, n))
     g = np.empty(n)
-    dq = np.empty(n)
     for s in range(S):
         q = seeds[s].copy()
         best = np.inf
@@ -194,7 +170,7 @@ def _dls_runs(
                     A[i, j] = acc
                     A[j, i] = acc
                 A[i, i] += lam
-            _solve_spd(A, g, dq)
+            dq = np.linalg.solve(A, g)
             longest = 0.0
             for i in range(n):
                 longest = max(longest, abs(dq[i]))
@@ -235,44 +211,6 @@ def _distinct_rows(q: FloatArray, revolute: NDArray[np.bool_], tol: float) -> ND
             kept[count] = s
             count += 1
     return kept[:count].copy()
-
-
-@_jit
-def _turn_variants(
-    q: FloatArray, revolute: NDArray[np.bool_], lower: FloatArray, upper: FloatArray
-) -> FloatArray:
-    """Every ``+- 2 pi k`` variant (revolute joints) of each row of ``q`` inside the limits."""
-    S, n = q.shape
-    two_pi = 2.0 * math.pi
-    k_lo = np.zeros((S, n), dtype=np.int64)
-    size = np.ones((S, n), dtype=np.int64)
-    total = 0
-    for s in range(S):
-        rows = 1
-        for i in range(n):
-            if revolute[i]:
-                lo = math.ceil((lower[i] - 1e-9 - q[s, i]) / two_pi)
-                hi = math.floor((upper[i] + 1e-9 - q[s, i]) / two_pi)
-                k_lo[s, i] = lo
-                size[s, i] = max(1, hi - lo + 1)
-                if hi < lo:
-                    k_lo[s, i] = 0
-            rows *= size[s, i]
-        total += rows
-    out = np.empty((total, n))
-    r = 0
-    for s in range(S):
-        rows = 1
-        for i in range(n):
-            rows *= size[s, i]
-        for v in range(rows):
-            rest = v
-            for i in range(n - 1, -1, -1):
-                k = k_lo[s, i] + rest % size[s, i]
-                rest //= size[s, i]
-                out[r, i] = q[s, i] + two_pi * k
-            r += 1
-    return out
 
 
 def halton(count: int, dim: int, seed: int) -> FloatArray:
@@ -431,13 +369,7 @@ class NumericIkSolver:
             extra = np.asarray(hints, dtype=np.float64).reshape(-1, self.dof)
             seeds = np.concatenate([np.clip(extra, self.lower, self.upper), seeds])
             held = np.concatenate([np.full(extra.shape[0], -1, dtype=np.int64), held])
-        c = self.chain
-        q, err, _ = _dls_runs(
-            c.placements, c.axes, c.joint_types, c.tip, target, seeds, held,
-            self.lower, self.upper, self.window,
-            self.settings.tolerance, self.settings.max_iterations, self.settings.damping,
-            self.settings.max_step,
-        )  # fmt: skip
+        q, err = self._runs(target, seeds, held)
         q = q[err < self.settings.tolerance]
         q = self._distinct(q)
         q = self._checked(q, target)
@@ -447,7 +379,35 @@ class NumericIkSolver:
         out: FloatArray = q[order]
         return out
 
+    def nearest(self, flange_in_base: Any, q_hint: Any) -> FloatArray | None:
+        """The solution reached from ``q_hint`` (n,) [rad] by one DLS run, or None.
+
+        Of its ``+- 2 pi k`` variants inside the limits, the one nearest ``q_hint``. For
+        redundant arms this is a point of the self-motion near the hint (e.g. to snap
+        the end of a virtual IBVS path to an exact solution).
+        """
+        target = np.ascontiguousarray(as_transform(flange_in_base, "flange_in_base"))
+        hint = np.asarray(q_hint, dtype=np.float64).reshape(1, self.dof)
+        q, err = self._runs(target, np.clip(hint, self.lower, self.upper), np.full(1, -1))
+        q = self._checked(q[err < self.settings.tolerance], target)
+        if q.shape[0] == 0:
+            return None
+        variants = self._turns(q)
+        out: FloatArray = variants[int(np.argmin(np.max(np.abs(variants - hint), axis=1)))]
+        return out
+
     # ----------------------------------------------------------------- internals
+    def _runs(
+        self, target: FloatArray, seeds: FloatArray, held: NDArray[np.int64]
+    ) -> tuple[FloatArray, FloatArray]:
+        c, st = self.chain, self.settings
+        q, err, _ = _dls_runs(
+            c.placements, c.axes, c.joint_types, c.tip, target, np.ascontiguousarray(seeds),
+            held.astype(np.int64), self.lower, self.upper, self.window, st.tolerance,
+            st.max_iterations, st.damping, st.max_step,
+        )  # fmt: skip
+        return q, err
+
     def _gap(self, a: FloatArray, b: FloatArray) -> FloatArray:
         """Per-joint distance (..., n) of ``a`` and ``b``, revolute joints modulo 2 pi."""
         d = np.abs(a - b)
@@ -483,5 +443,15 @@ class NumericIkSolver:
 
     def _turns(self, q: FloatArray) -> FloatArray:
         """Every ``+- 2 pi k`` variant of each row inside the limits (the row included)."""
-        out: FloatArray = _turn_variants(q, self.revolute, self.lower, self.upper)
-        return out
+        rows: list[tuple[float, ...]] = []
+        for row in q:
+            k_lo = np.ceil((self.lower - 1e-9 - row) / _TWO_PI)
+            k_hi = np.floor((self.upper + 1e-9 - row) / _TWO_PI)
+            options = [
+                row[i] + _TWO_PI * np.arange(k_lo[i], k_hi[i] + 1)
+                if self.revolute[i] and k_hi[i] >= k_lo[i]
+                else np.array([row[i]])
+                for i in range(self.dof)
+            ]
+            rows.extend(itertools.product(*options))
+        return np.array(rows, dtype=np.float64).reshape(-1, self.dof)

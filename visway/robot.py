@@ -29,7 +29,7 @@ from visway.errors import RobotModelError, UnreachablePoseError
 from visway.geometry import as_transform, as_vector
 from visway.ik_numeric import NumericIk, NumericIkSolver
 from visway.limits import JointLimits
-from visway.robots import arm_model, frame_id, read_urdf
+from visway.robots import arm_model, frame_id, load_robot, model_limits, read_urdf
 
 __all__ = [
     "A465_ACCELERATION_DEG",
@@ -66,7 +66,7 @@ JOINT_PRISMATIC = 1
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class KinematicChain:
     """A serial chain as plain arrays, the form the Numba kernels take.
 
@@ -144,7 +144,9 @@ class Robot:
         self.limits = (
             limits
             if limits is not None
-            else self._limits_from_model(lower, upper, velocity, acceleration)
+            else model_limits(
+                model, lower, upper, velocity, acceleration, DEFAULT_ACCELERATION_FACTOR
+            )
         )
         if self.limits.dof != self.dof:
             raise RobotModelError(
@@ -200,8 +202,6 @@ class Robot:
             RobotModelError: Unknown name (the message lists the known ones), missing
                 frame or limits, or ``example-robot-data`` not installed.
         """
-        from visway.robots import load_robot
-
         return load_robot(name, flange_frame, camera_in_flange, **kwargs)
 
     @classmethod
@@ -250,6 +250,15 @@ class Robot:
     def chain(self) -> KinematicChain:
         """The chain as arrays for the kernels (camera as tip)."""
         return self._chain
+
+    @property
+    def package_dirs(self) -> list[str]:
+        """Where ``package://`` mesh paths of the URDF resolve: the URDF's ancestor folders.
+
+        Pass to ``pinocchio.buildGeomFromUrdf`` (``example-robot-data`` meshes are
+        ``package://example-robot-data/robots/...``).
+        """
+        return [] if self.urdf_path is None else [str(p) for p in self.urdf_path.parents]
 
     @property
     def flange_chain(self) -> KinematicChain:
@@ -317,38 +326,35 @@ class Robot:
             )
         return solutions
 
-    # ----------------------------------------------------------------- internals
-    def _limits_from_model(
-        self, lower: Any, upper: Any, velocity: Any, acceleration: Any
-    ) -> JointLimits:
-        model, n = self._model, self.dof
-        lo = np.array(model.lowerPositionLimit if lower is None else as_vector(lower, n, "lower"))
-        hi = np.array(model.upperPositionLimit if upper is None else as_vector(upper, n, "upper"))
-        vel = np.array(
-            model.velocityLimit if velocity is None else as_vector(velocity, n, "velocity")
-        )
-        missing = [
-            f"{model.names[i + 1]} ({kind})"
-            for i in range(n)
-            for kind, bad in (
-                ("position", not (np.isfinite(lo[i]) and np.isfinite(hi[i]) and hi[i] > lo[i])),
-                ("velocity", not (np.isfinite(vel[i]) and vel[i] > 0)),
-            )
-            if bad
-        ]
-        if missing:
-            raise RobotModelError(
-                f"joints without limits in the model: {', '.join(missing)}; give limits explicitly",
-                received=missing,
-                expected="finite limits for every joint",
-            )
-        acc = (
-            DEFAULT_ACCELERATION_FACTOR * vel
-            if acceleration is None
-            else as_vector(acceleration, n, "acceleration")
-        )
-        return JointLimits(lo, hi, vel, acc)
+    def ik_nearest(self, flange_in_base: Any, q_hint: Any) -> FloatArray:
+        """The IK solution (n,) [rad] of a flange pose nearest ``q_hint`` (n,), in limits.
 
+        Numeric robots refine ``q_hint`` by damped least squares first (on a redundant
+        arm the enumerated set is only a sample of the self-motion); otherwise, and if
+        that fails, the in-limit solution of :meth:`ik_solutions` with the smallest
+        largest joint difference.
+
+        Raises:
+            UnreachablePoseError: No solution inside the limits.
+        """
+        target = as_transform(flange_in_base, "flange_in_base")
+        hint = self.joints(q_hint, "q_hint")
+        if self._ik_solver is None:
+            refined = self.numeric_solver.nearest(target, hint)
+            if refined is not None:
+                return refined
+        sols = self.ik_solutions(target)
+        sols = sols[[self.limits.within(q) for q in sols]]
+        if sols.shape[0] == 0:
+            raise UnreachablePoseError(
+                "no IK solution of the flange pose inside the joint limits",
+                received=target.tolist(),
+                expected="a reachable pose",
+            )
+        out: FloatArray = sols[int(np.argmin(np.max(np.abs(sols - hint), axis=1)))]
+        return out
+
+    # ----------------------------------------------------------------- internals
     def _export_chain(self, tip_in_flange: FloatArray) -> KinematicChain:
         model = self._model
         n = self.dof

@@ -14,6 +14,7 @@ such a chain is returned unchanged (the same object).
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from visway.errors import RobotModelError
+from visway.geometry import as_vector
+from visway.limits import JointLimits
 
 if TYPE_CHECKING:
     from visway.robot import Robot
@@ -36,6 +39,7 @@ __all__ = [
     "arm_model",
     "frame_id",
     "load_robot",
+    "model_limits",
     "prismatic_joints",
     "read_urdf",
     "robot_urdf",
@@ -199,12 +203,64 @@ def arm_model(model: pin.Model, tip_frame: str) -> pin.Model:
     return model
 
 
+def model_limits(
+    model: pin.Model,
+    lower: Any = None,
+    upper: Any = None,
+    velocity: Any = None,
+    acceleration: Any = None,
+    acceleration_factor: float = 5.0,
+) -> JointLimits:
+    """Joint limits of an arm model (:func:`arm_model`), each overridable.
+
+    Args:
+        model: The arm model (one coordinate per joint).
+        lower: Lower position limits (n,) [rad or m]; default the model's.
+        upper: Upper position limits (n,) [rad or m]; default the model's.
+        velocity: Velocity limits (n,) [rad/s or m/s]; default the model's.
+        acceleration: Acceleration limits (n,) [rad/s^2 or m/s^2]; default
+            ``acceleration_factor`` times the velocity limits.
+        acceleration_factor: See ``acceleration`` [1/s].
+
+    Raises:
+        RobotModelError: A joint has no finite position range or no positive velocity
+            limit in the model and none was given (the message names the joints).
+    """
+    n = int(model.nq)
+    lo = np.array(model.lowerPositionLimit if lower is None else as_vector(lower, n, "lower"))
+    hi = np.array(model.upperPositionLimit if upper is None else as_vector(upper, n, "upper"))
+    vel = np.array(model.velocityLimit if velocity is None else as_vector(velocity, n, "velocity"))
+    missing = [
+        f"{model.names[i + 1]} ({kind})"
+        for i in range(n)
+        for kind, bad in (
+            ("position", not (np.isfinite(lo[i]) and np.isfinite(hi[i]) and hi[i] > lo[i])),
+            ("velocity", not (np.isfinite(vel[i]) and vel[i] > 0)),
+        )
+        if bad
+    ]
+    if missing:
+        raise RobotModelError(
+            f"joints without limits in the model: {', '.join(missing)}; give limits explicitly",
+            received=missing,
+            expected="finite limits for every joint",
+        )
+    acc = (
+        acceleration_factor * vel
+        if acceleration is None
+        else as_vector(acceleration, n, "acceleration")
+    )
+    return JointLimits(lo, hi, vel, acc)
+
+
 def _angle_joint(joint: Any) -> Any:
     """The revolute twin of a continuous joint model (same axis)."""
     short = joint.shortname()
     target = _CONTINUOUS[short]
     if target == "JointModelRevoluteUnaligned":
-        return pin.JointModelRevoluteUnaligned(np.asarray(joint.extract().axis).reshape(3))
+        data = joint.createData()  # the axis is the angular part of the motion subspace
+        joint.calc(data, np.array([1.0, 0.0]))
+        return pin.JointModelRevoluteUnaligned(np.asarray(data.S).reshape(6)[3:].copy())
     return getattr(pin, target)()
 
 
@@ -241,8 +297,10 @@ def _angle_model(model: pin.Model) -> pin.Model:
 
 def _loader(name: str) -> Any:
     if name not in KNOWN_ROBOTS:
+        close = difflib.get_close_matches(str(name), ROBOT_NAMES, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
         raise RobotModelError(
-            f"unknown robot '{name}'; known robots: {', '.join(ROBOT_NAMES)}",
+            f"unknown robot '{name}'{hint}; known robots: {', '.join(ROBOT_NAMES)}",
             received=name,
             expected=list(ROBOT_NAMES),
         )
@@ -254,7 +312,14 @@ def _loader(name: str) -> Any:
             received=name,
             expected="example-robot-data installed",
         ) from exc
-    return getattr(robots_loader, KNOWN_ROBOTS[name].loader)
+    loader = getattr(robots_loader, KNOWN_ROBOTS[name].loader, None)
+    if loader is None:
+        raise RobotModelError(
+            f"this example-robot-data has no {KNOWN_ROBOTS[name].loader} for robot '{name}'",
+            received=name,
+            expected="example-robot-data-loaders >= 5",
+        )
+    return loader
 
 
 def robot_urdf(name: str) -> Path:

@@ -102,10 +102,6 @@ def _limits(fields: Fields | None, prismatic: np.ndarray) -> dict[str, np.ndarra
     return out
 
 
-def _named(name: str | None) -> dict[str, str]:
-    return {} if name is None else {"name": name}
-
-
 def _robot(fields: Fields, base_dir: Path) -> tuple[Robot, np.ndarray]:
     mount = fields.optional_pose("camera_in_flange")
     sources = [k for k in ("builtin", "name", "urdf") if fields.has(k)]
@@ -139,9 +135,10 @@ def _robot(fields: Fields, base_dir: Path) -> tuple[Robot, np.ndarray]:
             overrides = _limits(limit_fields, prismatic)
         if kind == "builtin":
             robot = Robot.a465(mount, **overrides)
+        elif kind == "name":
+            robot = Robot.from_name(value, flange, mount, **overrides)
         else:
-            name = value if kind == "name" else None
-            robot = Robot.from_urdf(source, flange, mount, **overrides, **_named(name))
+            robot = Robot.from_urdf(source, flange, mount, **overrides)
     except ScenarioError:
         raise
     except VisWayError as exc:
