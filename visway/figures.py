@@ -129,13 +129,14 @@ def verdict_colors() -> dict[str, str]:
 
     Returns:
         ``{verdict: "#rrggbb"}`` for ``out_of_limits``, ``interpolation_failed``,
-        ``loses_target``, ``visible`` and ``chosen``.
+        ``loses_target``, ``visible``, ``ibvs_goal`` and ``chosen``.
     """
     return {
         "out_of_limits": "#d62728",
         "interpolation_failed": "#9467bd",
         "loses_target": "#e6b400",
         "visible": "#17becf",
+        "ibvs_goal": "#8c564b",
         "chosen": "#2ca02c",
     }
 

@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from visway._kernels import transform_is_clean
 from visway.errors import RobotModelError, UnreachablePoseError
 from visway.geometry import as_transform, as_vector
 from visway.ik_numeric import NumericIk, NumericIkSolver
@@ -315,7 +316,7 @@ class Robot:
         Raises:
             UnreachablePoseError: No solution (out of reach, or none inside the limits).
         """
-        target = as_transform(flange_in_base, "flange_in_base")
+        target = _validated_pose(flange_in_base)
         if self._ik_solver is None:
             solutions = self.numeric_solver(target)
         else:
@@ -337,7 +338,7 @@ class Robot:
         Raises:
             UnreachablePoseError: No solution inside the limits.
         """
-        target = as_transform(flange_in_base, "flange_in_base")
+        target = _validated_pose(flange_in_base)
         hint = self.joints(q_hint, "q_hint")
         if self._ik_solver is None:
             refined = self.numeric_solver.nearest(target, hint)
@@ -388,3 +389,15 @@ class Robot:
         for arr in (placements, axes, types, tip):
             arr.setflags(write=False)
         return KinematicChain(placements, axes, types, tip)
+
+
+def _validated_pose(value: Any) -> FloatArray:
+    """A flange pose (4, 4): exact float64 transforms pass as they are, others are validated."""
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == (4, 4)
+        and transform_is_clean(value, 1e-12)
+    ):
+        return value
+    return as_transform(value, "flange_in_base")

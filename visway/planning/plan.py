@@ -15,7 +15,7 @@ __all__ = ["Candidate", "IbvsSummary", "Plan", "Verification"]
 FloatArray = NDArray[np.float64]
 
 #: Verdict labels of a candidate.
-VERDICTS = ("out_of_limits", "interpolation_failed", "loses_target", "visible")
+VERDICTS = ("out_of_limits", "interpolation_failed", "loses_target", "visible", "ibvs_goal")
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,7 +31,8 @@ class Candidate:
         min_margin_px: Smallest margin along the motion [px]; None when not simulated.
         first_exit_time_s: Time of the first sample that loses the target [s], or None.
         verdict: One of ``out_of_limits``, ``interpolation_failed``, ``loses_target``,
-            ``visible``.
+            ``visible``, or ``ibvs_goal`` (numeric-IK robots: the exact solution nearest the
+            end of the virtual IBVS run, added when no enumerated one matched it).
         detail: Human-readable reason (e.g. the joints out of limits).
     """
 

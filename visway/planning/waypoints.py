@@ -13,7 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from visway.errors import InterpolationError, InvalidInputError, NoVisiblePlanError
+from visway.errors import (
+    InterpolationError,
+    InvalidInputError,
+    NoVisiblePlanError,
+    VisWayError,
+)
 from visway.planning.ibvs import IbvsOptions, IbvsResult, desired_normalised_points, run_ibvs
 from visway.planning.plan import Candidate, IbvsSummary, Plan
 from visway.planning.task import Task
@@ -120,6 +125,32 @@ def _snap_goal(
     return best if float(np.max(np.abs(best.q - path_end))) <= tolerance else None
 
 
+def _nearest_goal(
+    task: Task, path_end: FloatArray, index: int, tolerance: float
+) -> Candidate | None:
+    """The exact IK solution nearest the IBVS end, as an extra candidate, or None."""
+    robot = task.robot
+    try:
+        q = robot.ik_nearest(task.pose_chain().flange_in_base_desired, path_end)
+    except VisWayError:
+        return None
+    if not robot.limits.within(q) or float(np.max(np.abs(q - path_end))) > tolerance:
+        return None
+    q = np.array(q, dtype=np.float64)
+    q.setflags(write=False)
+    return Candidate(
+        index,
+        q,
+        True,
+        float(np.linalg.norm(q - task.q_initial)),
+        False,
+        None,
+        None,
+        "ibvs_goal",
+        "the IK solution nearest the end of the virtual IBVS run",
+    )
+
+
 def _segment_failures(traj: Trajectory, report: VisibilityReport) -> list[int]:
     """Indices j of segments (waypoint j -> j + 1) with a sample that loses the target."""
     bad = np.flatnonzero(~(report.margins_px >= 0))
@@ -189,6 +220,12 @@ def plan_with_waypoints(
             expected="converged",
         )
     goal = _snap_goal(ibvs.path[-1], candidates, opts.snap_tolerance_rad)
+    if goal is None and not robot.has_closed_form_ik:
+        # a numeric enumeration only samples the goal's solutions (the self-motion of a
+        # redundant arm): solve for the exact solution nearest the IBVS end instead
+        goal = _nearest_goal(task, ibvs.path[-1], len(candidates), opts.snap_tolerance_rad)
+        if goal is not None:
+            candidates = (*candidates, goal)
     if goal is None:
         raise NoVisiblePlanError(
             "the IBVS end point matches no in-limit IK solution of the goal",
