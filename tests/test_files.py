@@ -170,6 +170,88 @@ def test_plan_with_missing_urdf(planned, tmp_path: Path) -> None:  # type: ignor
         load_plan_file(bad)
 
 
+def test_plan_file_restores_the_recorded_limits(planned, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    task = planned[0]
+    raw = json.loads(planned[2].read_text())
+    assert raw["robot"]["source"] == "builtin"
+    assert raw["robot"]["builtin"] == "crs_a465"
+    doc = load_plan_file(planned[2])
+    for key in ("lower", "upper", "velocity", "acceleration"):
+        np.testing.assert_array_equal(
+            getattr(doc.robot.limits, key), getattr(task.robot.limits, key)
+        )
+    raw["robot"]["limits"]["velocity"] = (
+        np.asarray(raw["robot"]["limits"]["velocity"]) / 2
+    ).tolist()
+    slow = tmp_path / "slow.json"
+    slow.write_text(json.dumps(raw))
+    np.testing.assert_allclose(
+        load_plan_file(slow).robot.limits.velocity, task.robot.limits.velocity / 2
+    )
+    for bad, text in (({"velocity": "fast"}, "robot.limits.velocity"), ([1, 2], "robot.limits")):
+        raw["robot"]["limits"] = bad
+        slow.write_text(json.dumps(raw))
+        with pytest.raises(PlanFileError, match=text):
+            load_plan_file(slow)
+    raw["robot"]["limits"] = None
+    raw["robot"]["source"] = "ftp"
+    slow.write_text(json.dumps(raw))
+    with pytest.raises(PlanFileError, match=r"robot\.source"):
+        load_plan_file(slow)
+
+
+UR5_EXAMPLE = EXAMPLE.parent / "ur5_scenario.toml"
+UR5_LIMITS = """[robot.limits]
+lower_deg = [-180, -180, -180, -180, -180, -180]
+upper_deg = [180, 180, 180, 180, 180, 180]
+velocity_deg_s = [60, 60, 90, 120, 120, 150]
+acceleration_deg_s2 = [300, 300, 400, 600, 600, 700]
+"""
+
+
+def test_example_robot_data_plan_reloads_by_name_with_its_limits(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("example_robot_data")
+    text = UR5_EXAMPLE.read_text()
+    start = text.index("[robot.limits]")
+    end = text.index("[camera]")
+    scenario = tmp_path / "ur5_custom.toml"
+    scenario.write_text(text[:start] + UR5_LIMITS + "\n" + text[end:])
+    robot = load_scenario(scenario).task.robot
+    np.testing.assert_allclose(robot.limits.velocity, np.radians([60, 60, 90, 120, 120, 150]))
+    out = tmp_path / "out"
+    assert main(["plan", str(scenario), "--out", str(out)]) == 0
+    path = out / "plan.json"
+    raw = json.loads(path.read_text())
+    assert raw["robot"]["source"] == "example-robot-data"
+    assert raw["robot"]["name"] == "ur5" and raw["robot"]["builtin"] is None
+    assert raw["robot"]["urdf"]  # the old keys are kept
+    doc = load_plan_file(path)
+    assert doc.robot.name == "ur5" and doc.robot.flange_frame == "tool0"
+    assert doc.robot.urdf_path == robot.urdf_path
+    np.testing.assert_array_equal(doc.robot.camera_in_flange, robot.camera_in_flange)
+    for key in ("lower", "upper", "velocity", "acceleration"):
+        np.testing.assert_array_equal(getattr(doc.robot.limits, key), getattr(robot.limits, key))
+    capsys.readouterr()
+    assert main(["check", str(path)]) == 0
+    assert "PASS" in capsys.readouterr().out
+    # by name: the recorded URDF path is not needed (another install of the package)
+    moved = tmp_path / "moved.json"
+    moved.write_text(json.dumps({**raw, "robot": {**raw["robot"], "urdf": "/elsewhere/ur5.urdf"}}))
+    assert load_plan_file(moved).robot.urdf_path == robot.urdf_path
+    # a file of the old layout (no source, no limits) still loads, from the URDF path,
+    # with the model's limits: then the re-sampled motion differs from the file's
+    del raw["robot"]["source"], raw["robot"]["limits"]
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(raw))
+    doc = load_plan_file(old)
+    assert doc.robot.urdf_path == robot.urdf_path and doc.robot.name == "ur5"
+    np.testing.assert_array_equal(doc.robot.limits.velocity, doc.robot.model.velocityLimit)
+    assert main(["check", str(old)]) == 1
+    assert "samples in the file match the waypoints: NO" in capsys.readouterr().out
+
+
 def test_cli_plan_check_and_tamper(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out"
     assert main(["plan", str(EXAMPLE), "--out", str(out)]) == 0

@@ -5,13 +5,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from visway.errors import InvalidInputError, UnreachablePoseError
 from visway.ik_a465 import a465_ik
 from visway.ik_numeric import NumericIk, NumericIkSolver, halton
 from visway.robot import Robot
-from visway.trajectory import make_interpolator
+from visway.trajectory import CartesianLinearInterpolator, make_interpolator
 
 pytest.importorskip("example_robot_data")
 
@@ -156,6 +157,65 @@ def test_cartesian_interpolation_on_a_numeric_robot(ur5: Robot) -> None:
     traj = interpolator.sample(np.stack([q0, q1]), ur5.limits, 30.0)
     np.testing.assert_allclose(traj.q[0], q0, atol=1e-9)
     np.testing.assert_allclose(traj.q[-1], q1, atol=1e-6)
+
+
+class _AllSolutions:
+    """Only the enumerating interface of a robot (the tracking before local IK)."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+
+    def flange_pose(self, q: np.ndarray) -> np.ndarray:
+        return self.robot.flange_pose(q)
+
+    def ik_solutions(self, flange_in_base: np.ndarray) -> np.ndarray:
+        return self.robot.ik_solutions(flange_in_base)
+
+
+@pytest.mark.parametrize(
+    ("name", "q0_deg"),
+    [("ur5", [0, -95, 80, -75, -90, 0]), ("panda", [20, -40, 30, -120, 40, 60, 10])],
+)
+def test_cartesian_segment_on_numeric_robots_is_fast_and_straight(
+    name: str, q0_deg: list[float], ur5: Robot, panda: Robot
+) -> None:
+    robot = {"ur5": ur5, "panda": panda}[name]
+    q0 = np.radians(q0_deg)
+    turn = np.eye(4)
+    turn[:3, :3] = pin.exp3(np.array([0.1, -0.15, 0.2]))
+    q1 = robot.ik_nearest(robot.flange_pose(q0) @ _shift(0.05, 0.02, -0.03) @ turn, q0)
+    interpolator = make_interpolator("cartesian_linear", robot)
+    assert isinstance(interpolator, CartesianLinearInterpolator) and interpolator.local_ik
+    robot.ik_nearest(robot.flange_pose(q1), q1)  # compiled (cached) before timing
+    start = time.perf_counter()
+    traj = interpolator.sample(np.stack([q0, q1]), robot.limits, 1000.0)
+    elapsed = time.perf_counter() - start
+    assert elapsed < 0.5  # [s]; about 0.03 s measured (0.25 s / 30 s before local IK)
+    np.testing.assert_array_equal(traj.q[[0, -1]], np.stack([q0, q1]))
+    assert traj.t.shape[0] > 30
+    p = np.array([robot.flange_pose(q)[:3, 3] for q in traj.q])
+    axis = (p[-1] - p[0]) / np.linalg.norm(p[-1] - p[0])
+    rel = p - p[0]
+    off_line = np.linalg.norm(rel - np.outer(rel @ axis, axis), axis=1)
+    assert float(off_line.max()) < 1e-6  # [m] collinear
+    assert np.all(np.diff(rel @ axis) > 0.0)  # forward along the line
+    assert float(np.max(np.abs(np.diff(traj.q, axis=0)))) < 0.05  # continuous joints
+
+
+def test_local_tracking_matches_enumeration_on_ur5(ur5: Robot) -> None:
+    q0 = np.radians([0, -95, 80, -75, -90, 0])
+    q1 = ur5.ik_nearest(ur5.flange_pose(q0) @ _shift(0.1, -0.05, 0.04), q0)
+    local = CartesianLinearInterpolator(ur5)
+    every = CartesianLinearInterpolator(_AllSolutions(ur5))  # type: ignore[arg-type]
+    assert local.local_ik and not every.local_ik
+    a = local.sample(np.stack([q0, q1]), ur5.limits, 30.0)
+    b = every.sample(np.stack([q0, q1]), ur5.limits, 30.0)
+    np.testing.assert_allclose(a.t, b.t, atol=1e-9)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-8)
+
+
+def test_closed_form_robot_keeps_enumerating(a465: Robot) -> None:
+    assert not CartesianLinearInterpolator(a465).local_ik
 
 
 def _shift(x: float, y: float, z: float) -> np.ndarray:

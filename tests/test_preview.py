@@ -353,3 +353,87 @@ def test_figures_are_written_and_deterministic(plan_path: Path, tmp_path: Path) 
         assert path.read_bytes() == second[name].read_bytes(), name
         img = mpimg.imread(path)[..., :3]
         assert img.std() > 0.05, name  # not blank
+
+
+# --------------------------------------------------------------------------- robot meshes
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.fixture(scope="module")
+def ur5_plan(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    pytest.importorskip("example_robot_data")
+    out = tmp_path_factory.mktemp("ur5")
+    assert main(["plan", str(EXAMPLES / "ur5_scenario.toml"), "--out", str(out)]) == 0
+    return out / "plan.json"
+
+
+def _positions(command: dict) -> np.ndarray:
+    pos = command["object"]["geometries"][0]["data"]["attributes"]["position"]
+    return np.frombuffer(pos["array"].data, dtype=np.float32).reshape(-1, 3).astype(float)
+
+
+def test_example_robot_data_meshes_are_drawn(ur5_plan: Path, tmp_path: Path) -> None:
+    import pinocchio as pin
+
+    from visway.preview._meshes import GHOST_FACES
+
+    page = tmp_path / "p.html"
+    assert main(["preview", str(ur5_plan), "--static", str(page)]) == 0
+    cmds = decode_commands(page.read_text())
+    doc = load_plan_file(ur5_plan)
+    robot = doc.robot
+    collision = pin.buildGeomFromUrdf(
+        robot.model,
+        str(robot.urdf_path),
+        pin.GeometryType.COLLISION,
+        package_dirs=robot.package_dirs,
+    )
+    data = robot.model.createData()
+    cdata = collision.createData()
+    pin.updateGeometryPlacements(robot.model, data, collision, cdata, doc.q[0])
+    transforms = {c["path"]: c["matrix"] for c in cmds if c["type"] == "set_transform"}
+    meshes = {
+        c["path"].rsplit("/", 1)[1]: c
+        for c in cmds
+        if c["type"] == "set_object" and c["path"].startswith("/meshcat/robot/")
+    }
+    assert len(meshes) == 7  # the UR5's Collada visuals
+    triangles = 0
+    for name, command in meshes.items():
+        geometry = command["object"]["geometries"][0]
+        assert geometry["type"] == "BufferGeometry"
+        assert {"position", "normal"} <= set(geometry["data"]["attributes"])
+        triangles += len(geometry["data"]["index"]["array"].data) // 12
+        pose = np.array(transforms[f"/meshcat/robot/{name}"], dtype=float).reshape(4, 4).T
+        visual = _positions(command) @ pose[:3, :3].T + pose[:3, 3]
+        # the collision mesh (STL) of the same link, placed by Pinocchio, at the same spot
+        k = collision.getGeometryId(name)
+        stl = np.asarray(collision.geometryObjects[k].geometry.vertices())
+        placed = stl @ cdata.oMg[k].rotation.T + cdata.oMg[k].translation
+        for fn in (np.min, np.max):
+            np.testing.assert_allclose(fn(visual, axis=0), fn(placed, axis=0), atol=0.02)
+    assert triangles > 50_000  # the full visual meshes, not boxes
+    ghosts = [
+        c for c in cmds if c["type"] == "set_object" and c["path"].startswith("/meshcat/ghosts/")
+    ]
+    assert len(ghosts) == 6 * len(doc.raw["candidates"])  # every moving link
+    for command in ghosts:
+        index = command["object"]["geometries"][0]["data"]["index"]
+        assert len(index["array"].data) // 12 <= GHOST_FACES
+
+
+def test_missing_meshes_leave_the_robot_out_with_a_warning(ur5_plan: Path, tmp_path: Path) -> None:
+    raw = json.loads(ur5_plan.read_text())
+    urdf = Path(raw["robot"]["urdf"])
+    copy = tmp_path / "ur5.urdf"  # outside example-robot-data: package:// does not resolve
+    copy.write_text(urdf.read_text())
+    raw["robot"]["urdf"] = str(copy)
+    raw["robot"].pop("source", None)
+    bad = tmp_path / "plan.json"
+    bad.write_text(json.dumps(raw))
+    with pytest.warns(UserWarning, match="do not load"):
+        html, _ = static_preview(bad)
+    assert not any(
+        c["type"] == "set_object" and c["path"].startswith("/meshcat/robot/")
+        for c in decode_commands(html)
+    )

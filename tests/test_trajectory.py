@@ -28,6 +28,7 @@ from visway.trajectory import (
     Interpolator,
     JointSequentialInterpolator,
     LSPBInterpolator,
+    NearestIkKinematics,
     QuinticInterpolator,
     Trajectory,
     make_interpolator,
@@ -460,6 +461,124 @@ def test_cartesian_needs_kinematics() -> None:
         make_interpolator("cartesian_linear")
     with pytest.raises(InvalidInputError):
         CartesianLinearInterpolator(object())  # type: ignore[arg-type]
+
+
+class LocalKinematics(FakeKinematics):
+    """FakeKinematics without a closed form: IK near a hint (``ik_solutions`` must not run)."""
+
+    has_closed_form_ik = False
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.nearest_calls = 0
+
+    def ik_solutions(self, flange_in_base: np.ndarray) -> np.ndarray:
+        raise AssertionError("local tracking must not enumerate IK solutions")
+
+    def ik_nearest(self, flange_in_base: np.ndarray, q_hint: np.ndarray) -> np.ndarray:
+        self.nearest_calls += 1
+        return super().ik_solutions(flange_in_base)[0]
+
+
+class LocalWallKinematics(LocalKinematics):
+    def ik_nearest(self, flange_in_base: np.ndarray, q_hint: np.ndarray) -> np.ndarray:
+        if flange_in_base[0, 3] > 0.5:
+            raise UnreachablePoseError("beyond the wall", received=flange_in_base[0, 3])
+        return super().ik_nearest(flange_in_base, q_hint)
+
+
+class LocalFlipKinematics(LocalKinematics):
+    def ik_nearest(self, flange_in_base: np.ndarray, q_hint: np.ndarray) -> np.ndarray:
+        sol = super().ik_nearest(flange_in_base, q_hint)
+        if flange_in_base[0, 3] > 0.5:
+            sol[5] += 1.0
+        return sol
+
+
+class LocalRedundantKinematics(LocalKinematics):
+    """Joint 6 does not move the flange; local IK keeps the hint's joint 6."""
+
+    def flange_pose(self, q: np.ndarray) -> np.ndarray:
+        return super().flange_pose(np.concatenate([q[:5], [0.0]]))
+
+    def ik_nearest(self, flange_in_base: np.ndarray, q_hint: np.ndarray) -> np.ndarray:
+        sol = super().ik_nearest(flange_in_base, q_hint)
+        return np.concatenate([sol[:5], [q_hint[5]]])
+
+
+class Redundant7Kinematics(LocalRedundantKinematics):
+    """7 joints, joint 7 does not move the flange (a redundant arm's self-motion)."""
+
+    def flange_pose(self, q: np.ndarray) -> np.ndarray:
+        return FakeKinematics.flange_pose(self, q[:6])
+
+    def ik_nearest(self, flange_in_base: np.ndarray, q_hint: np.ndarray) -> np.ndarray:
+        sol = LocalKinematics.ik_nearest(self, flange_in_base, q_hint[:6])
+        return np.concatenate([sol, [q_hint[6]]])
+
+
+def test_cartesian_local_ik_tracks_the_line() -> None:
+    kin = LocalKinematics()
+    assert isinstance(kin, NearestIkKinematics)
+    interp = CartesianLinearInterpolator(kin)
+    assert interp.local_ik
+    fps = 50.0
+    tr = interp.sample(CART_WAYPOINTS, LIMITS, fps)
+    check_sampling(tr, CART_WAYPOINTS, fps, "cartesian_linear")
+    check_velocity(tr, LIMITS)
+    reference = CartesianLinearInterpolator(FakeKinematics()).sample(CART_WAYPOINTS, LIMITS, fps)
+    np.testing.assert_allclose(tr.t, reference.t, atol=1e-12)
+    np.testing.assert_allclose(tr.q, reference.q, atol=1e-12)
+    # one local solve per fine step and per interior sample
+    n_fine = interp.fine_steps * (CART_WAYPOINTS.shape[0] - 1)
+    assert kin.nearest_calls == n_fine + tr.t.shape[0] - CART_WAYPOINTS.shape[0]
+    check_refinement(interp, CART_WAYPOINTS, LIMITS, 20.0)
+
+
+def test_cartesian_closed_form_kinematics_enumerate() -> None:
+    kin = LocalKinematics()
+    kin.has_closed_form_ik = True  # type: ignore[misc]
+    assert not CartesianLinearInterpolator(kin).local_ik
+    assert not CartesianLinearInterpolator(FakeKinematics()).local_ik
+
+
+def test_cartesian_local_ik_errors() -> None:
+    wp = np.array([[0.0] * 6, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    with pytest.raises(InterpolationError) as err:
+        CartesianLinearInterpolator(LocalWallKinematics()).sample(wp, LIMITS, 30.0)
+    info = err.value.received
+    assert info["segment"] == 0 and info["reason"] == "unreachable"
+    assert 0.5 < info["fraction"] <= 0.51
+    assert isinstance(err.value.__cause__, UnreachablePoseError)
+    wp = np.array([[0.0] * 6, [1.0, 0.0, 0.0, 0.0, 0.0, 1.0]])
+    with pytest.raises(InterpolationError) as err:
+        CartesianLinearInterpolator(LocalFlipKinematics()).sample(wp, LIMITS, 30.0)
+    assert err.value.received["reason"] == "branch_change"
+    assert 0.5 < err.value.received["fraction"] <= 0.51
+    wp = np.array([[0.0] * 6, [0.2, 0.1, 0.0, 0.1, 0.0, 1.0]])
+    with pytest.raises(InterpolationError, match="another IK branch") as err:
+        CartesianLinearInterpolator(LocalRedundantKinematics()).sample(wp, LIMITS, 30.0)
+    assert err.value.received["reason"] == "other_branch"
+    lim = JointLimits(
+        lower=np.full(6, -0.1), upper=np.full(6, 0.1), velocity=np.ones(6), acceleration=np.ones(6)
+    )
+    wp_far = np.array([[0.0] * 6, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    with pytest.raises(InterpolationError) as err:
+        CartesianLinearInterpolator(LocalKinematics()).sample(wp_far, lim, 30.0)
+    assert err.value.received["reason"] == "joint_limits"
+
+
+def test_cartesian_local_ik_steers_the_self_motion_of_redundant_arms() -> None:
+    limits = make_limits(np.ones(7), np.ones(7), dof=7)
+    wp = np.array([[0.0] * 7, [0.2, 0.1, 0.0, 0.1, 0.0, 0.3, 0.04]])
+    tr = CartesianLinearInterpolator(Redundant7Kinematics()).sample(wp, limits, 30.0)
+    np.testing.assert_array_equal(tr.q[-1], wp[-1])
+    assert np.all(np.abs(np.diff(tr.q[:, 6])) < 0.01)  # the free joint moves smoothly
+    # the free joint too far to pull toward within a step: the waypoint is another branch
+    coarse = CartesianLinearInterpolator(Redundant7Kinematics(), fine_steps=2)
+    with pytest.raises(InterpolationError) as err:
+        coarse.sample(wp, limits, 30.0)
+    assert err.value.received["reason"] == "other_branch"
 
 
 # --------------------------------------------------------------------------- bad input

@@ -8,6 +8,8 @@ has a plain NumPy/Pinocchio twin in :mod:`visway.visibility` and a test that the
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -883,3 +885,164 @@ def transform_is_clean(pose, ortho):
     Finite, last row exactly ``[0, 0, 0, 1]``, rotation orthonormal to ``ortho``, det > 0.
     """
     return _a465_is_clean(pose, ortho)
+
+
+# --------------------------------------------------------------------------- numeric IK
+# Multi-start damped least squares on the flange chain, for visway.ik_numeric (its module
+# text describes the method); checked against the A465 closed form in the tests.
+
+
+@njit(cache=True)
+def _ik_pose_error(R, p, target, e):
+    """Flange pose error in the flange frame into ``e`` (6,): ``[R^T dp; log(R^T R*)]``."""
+    for r in range(3):
+        e[r] = (
+            R[0, r] * (target[0, 3] - p[0])
+            + R[1, r] * (target[1, 3] - p[1])
+            + R[2, r] * (target[2, 3] - p[2])
+        )
+    m = np.empty((3, 3))  # M = R^T R*
+    for r in range(3):
+        for c in range(3):
+            m[r, c] = R[0, r] * target[0, c] + R[1, r] * target[1, c] + R[2, r] * target[2, c]
+    _ik_log3(m, e)
+
+
+@njit(cache=True)
+def _ik_log3(m, e):
+    """Rotation vector of the rotation ``m`` (3, 3) into ``e[3:6]`` [rad]."""
+    cos = min(1.0, max(-1.0, 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)))
+    angle = math.acos(cos)
+    vx = m[2, 1] - m[1, 2]
+    vy = m[0, 2] - m[2, 0]
+    vz = m[1, 0] - m[0, 1]
+    if angle < 1e-6:
+        e[3], e[4], e[5] = 0.5 * vx, 0.5 * vy, 0.5 * vz
+        return
+    if angle < math.pi - 1e-4:
+        f = angle / (2.0 * math.sin(angle))
+        e[3], e[4], e[5] = f * vx, f * vy, f * vz
+        return
+    # near pi: axis from the symmetric part, its sign from the skew part
+    k = 0
+    if m[1, 1] > m[k, k]:
+        k = 1
+    if m[2, 2] > m[k, k]:
+        k = 2
+    ak = math.sqrt(max(0.0, (m[k, k] - cos) / (1.0 - cos)))
+    axis = np.empty(3)
+    for j in range(3):
+        axis[j] = ak if j == k else (m[j, k] + m[k, j]) / (2.0 * (1.0 - cos) * ak)
+    sign = 1.0 if vx * axis[0] + vy * axis[1] + vz * axis[2] >= 0.0 else -1.0
+    e[3], e[4], e[5] = sign * angle * axis[0], sign * angle * axis[1], sign * angle * axis[2]
+
+
+@njit(cache=True)
+def ik_dls_runs(
+    placements,
+    axes,
+    types,
+    tip,
+    target,
+    seeds,
+    held,
+    lower,
+    upper,
+    window,
+    tolerance,
+    max_iterations,
+    damping,
+    max_step,
+):
+    """One DLS run per seed row: final joints (S, n), pose errors (S,), iterations (S,).
+
+    Joint ``held[s]`` (if >= 0) keeps its seed value during run ``s``.
+    """
+    S, n = seeds.shape
+    out = np.empty((S, n))
+    errors = np.empty(S)
+    iterations = np.empty(S, dtype=np.int64)
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    tmp = np.empty((3, 3))
+    frames_R = np.empty((n, 3, 3))
+    frames_p = np.empty((n, 3))
+    J = np.empty((6, n))
+    e = np.empty(6)
+    A = np.empty((n, n))
+    g = np.empty(n)
+    for s in range(S):
+        q = seeds[s].copy()
+        best = np.inf
+        best_k = 0
+        err = np.inf
+        for k in range(max_iterations + 1):
+            _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+            _ik_pose_error(R, p, target, e)
+            ep = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+            er = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
+            err = max(ep, er)
+            if err < tolerance or k == max_iterations:
+                break
+            if err < 0.999 * best:
+                best = err
+                best_k = k
+            elif k - best_k > 12:
+                break  # stalled (a limit or a local minimum)
+            if held[s] >= 0:
+                for r in range(6):
+                    J[r, held[s]] = 0.0
+            lam = damping * (ep * ep + er * er) + 1e-12
+            for i in range(n):
+                acc = 0.0
+                for r in range(6):
+                    acc += J[r, i] * e[r]
+                g[i] = acc
+                for j in range(i + 1):
+                    acc = 0.0
+                    for r in range(6):
+                        acc += J[r, i] * J[r, j]
+                    A[i, j] = acc
+                    A[j, i] = acc
+                A[i, i] += lam
+            dq = np.linalg.solve(A, g)
+            longest = 0.0
+            for i in range(n):
+                longest = max(longest, abs(dq[i]))
+            scale = max_step / longest if longest > max_step else 1.0
+            for i in range(n):
+                qi = q[i] + scale * dq[i]
+                if types[i] == 0:
+                    qi = window[i] + (qi - window[i]) % (2.0 * math.pi)
+                q[i] = min(upper[i], max(lower[i], qi))
+        out[s] = q
+        errors[s] = err
+        iterations[s] = k
+    return out, errors, iterations
+
+
+@njit(cache=True)
+def ik_distinct_rows(q, revolute, tol):
+    """Indices of the rows of ``q`` (S, n) that differ from every earlier kept row."""
+    S, n = q.shape
+    kept = np.empty(S, dtype=np.int64)
+    count = 0
+    for s in range(S):
+        new = True
+        for t in range(count):
+            same = True
+            for i in range(n):
+                d = abs(q[s, i] - q[kept[t], i])
+                if revolute[i]:
+                    d = d % (2.0 * math.pi)
+                    d = min(d, 2.0 * math.pi - d)
+                if d >= tol:
+                    same = False
+                    break
+            if same:
+                new = False
+                break
+        if new:
+            kept[count] = s
+            count += 1
+    return kept[:count].copy()

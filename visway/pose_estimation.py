@@ -30,21 +30,30 @@ Refused, with a :class:`PoseEstimationError` naming the image and the points:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from visway._pnp import (
+    CONDITION_LIMIT,
+    DISTINCT_TOLERANCE,
+    candidate_poses,
+    distinct_poses,
+    reprojection_residuals,
+    sensitivity,
+)
 from visway.camera import Camera
 from visway.errors import InvalidInputError, ShapeError
-from visway.geometry import as_transform, rotation_angle
+from visway.geometry import rotation_angle
+from visway.pose_results import METHOD, PoseEstimate, PoseEstimationError, ViewEstimates
 
 __all__ = [
     "COLLINEAR_TOLERANCE",
     "CONDITION_LIMIT",
     "DEFAULT_MAX_REPROJECTION_PX",
+    "DISTINCT_TOLERANCE",
     "METHOD",
     "MIN_POINTS",
     "PoseEstimate",
@@ -57,8 +66,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Name of the estimation method recorded in reports and ``plan.json``.
-METHOD = "sqpnp+lm"
 #: Fewest correspondences accepted.
 MIN_POINTS = 4
 #: Default RMS reprojection threshold [px] over which an estimate is refused.
@@ -66,128 +73,6 @@ DEFAULT_MAX_REPROJECTION_PX = 2.0
 #: Model points are collinear when the second singular value of the centred points is
 #: below this fraction of the first.
 COLLINEAR_TOLERANCE = 1e-3
-#: Largest accepted condition number of the pixel Jacobian with respect to the pose
-#: (rotation [rad] and translation divided by the object distance): above it the worst
-#: determined pose direction is 1000 times less certain than the best, e.g. a 20 cm cube
-#: 150 m away (about 2 px wide) or a 20 cm square seen frontally from 5 m. The predicted
-#: errors per pixel are reported (:class:`PoseEstimate`), not thresholded.
-CONDITION_LIMIT = 1e3
-#: Two solutions are the same when their rotations differ by less than this [rad] and
-#: their translations by less than this fraction of the object distance.
-DISTINCT_TOLERANCE = 1e-3
-
-_LM_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
-
-
-class PoseEstimationError(InvalidInputError):
-    """Image points from which no trustworthy object pose can be computed.
-
-    Attributes:
-        received: What was wrong (counts, the offending points, errors in px).
-        expected: What would have been accepted.
-    """
-
-
-@dataclass(frozen=True)
-class PoseEstimate:
-    """One object-in-camera pose estimated from one image.
-
-    Attributes:
-        object_in_camera: (4, 4) object pose in the camera frame, ``cHo``.
-        reprojection_rms_px: RMS over the points of the reprojection distance [px].
-        reprojection_max_px: Largest reprojection distance of a point [px].
-        points: Number of correspondences used.
-        method: Estimation method (:data:`METHOD`).
-        names: (points,) point names, in the order of ``residuals_px``.
-        residuals_px: (points,) reprojection distance of each point [px].
-        translation_mm_per_px: Predicted RMS translation error [mm] per 1 px of isotropic
-            pixel noise (first-order, from the pixel Jacobian at the solution).
-        rotation_deg_per_px: Predicted RMS rotation error [deg] per 1 px of pixel noise.
-        condition_number: Condition number of the pixel Jacobian (rotation and translation
-            divided by the distance); at most :data:`CONDITION_LIMIT`.
-        alternative_rms_px: RMS reprojection error [px] of the best other, distinct local
-            solution found, or None when every start converged to the same pose.
-        source: Where the pixels came from (a file name or a label).
-    """
-
-    object_in_camera: FloatArray = field(repr=False)
-    reprojection_rms_px: float
-    reprojection_max_px: float
-    points: int
-    method: str = METHOD
-    names: tuple[str, ...] = field(default=(), repr=False)
-    residuals_px: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
-    translation_mm_per_px: float = math.nan
-    rotation_deg_per_px: float = math.nan
-    condition_number: float = math.nan
-    alternative_rms_px: float | None = None
-    source: str = ""
-
-    @property
-    def worst_point(self) -> str:
-        """Name of the point with the largest reprojection error ('' when unnamed)."""
-        if not self.names or self.residuals_px.size == 0:
-            return ""
-        return self.names[int(np.argmax(self.residuals_px))]
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready summary (lengths in m, errors in px, matrices as nested lists)."""
-        return {
-            "source": self.source,
-            "method": self.method,
-            "points": self.points,
-            "reprojection_rms_px": self.reprojection_rms_px,
-            "reprojection_max_px": self.reprojection_max_px,
-            "worst_point": self.worst_point,
-            "residuals_px": dict(zip(self.names, self.residuals_px.tolist(), strict=True)),
-            "translation_mm_per_px": _finite_or_none(self.translation_mm_per_px),
-            "rotation_deg_per_px": _finite_or_none(self.rotation_deg_per_px),
-            "condition_number": _finite_or_none(self.condition_number),
-            "alternative_rms_px": self.alternative_rms_px,
-            "object_in_camera": self.object_in_camera.tolist(),
-        }
-
-    def summary(self) -> str:
-        """One human-readable line: points, RMS and max error, worst point."""
-        worst = f" ({self.worst_point})" if self.worst_point else ""
-        return (
-            f"{self.source or 'image'}: {self.points} points, reprojection RMS "
-            f"{self.reprojection_rms_px:.3f} px, max {self.reprojection_max_px:.3f} px{worst}; "
-            f"predicted error {self.translation_mm_per_px:.2f} mm, "
-            f"{self.rotation_deg_per_px:.3f} deg per px of noise ({self.method})"
-        )
-
-
-@dataclass(frozen=True)
-class ViewEstimates:
-    """The two estimated views of a task and the threshold they passed.
-
-    Attributes:
-        initial: Estimate from the initial image, ``(cHo)_initial``.
-        desired: Estimate from the reference image, ``(cHo)_desired``.
-        max_reprojection_px: RMS reprojection threshold [px] both passed.
-    """
-
-    initial: PoseEstimate
-    desired: PoseEstimate
-    max_reprojection_px: float
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict for ``plan.json`` (key ``pose_estimation``)."""
-        return {
-            "method": self.initial.method,
-            "max_reprojection_px": self.max_reprojection_px,
-            "initial": self.initial.to_dict(),
-            "desired": self.desired.to_dict(),
-        }
-
-    def summary(self) -> str:
-        """Two human-readable lines, initial then desired."""
-        return f"{self.initial.summary()}\n{self.desired.summary()}"
-
-
-def _finite_or_none(value: float) -> float | None:
-    return float(value) if math.isfinite(value) else None
 
 
 def _array(value: Any, columns: int, name: str, label: str) -> FloatArray:
@@ -216,137 +101,6 @@ def _array(value: Any, columns: int, name: str, label: str) -> FloatArray:
 
 def _point_label(names: tuple[str, ...], index: int) -> str:
     return names[index] if names else f"#{index}"
-
-
-def reprojection_residuals(
-    camera: Camera, object_in_camera: Any, model_points: Any, pixels: Any
-) -> FloatArray:
-    """Reprojection distance of each point [px].
-
-    Args:
-        camera: The calibrated camera.
-        object_in_camera: (4, 4) object pose in the camera frame.
-        model_points: (P, 3) points in the object frame [m].
-        pixels: (P, 2) measured pixels ``(u, v)`` [px].
-
-    Returns:
-        (P,) Euclidean distances [px]; ``inf`` for a point not in front of the camera.
-    """
-    pose = np.asarray(object_in_camera, dtype=np.float64)
-    pts = np.asarray(model_points, dtype=np.float64) @ pose[:3, :3].T + pose[:3, 3]
-    out = np.full(pts.shape[0], np.inf)
-    front = pts[:, 2] > 0
-    if np.any(front):
-        proj = camera.project(pts[front])
-        out[front] = np.linalg.norm(proj - np.asarray(pixels, dtype=np.float64)[front], axis=1)
-    return out
-
-
-def _pose_from(rvec: Any, tvec: Any) -> FloatArray | None:
-    """(4, 4) pose from an OpenCV rotation vector and translation; None if not finite."""
-    r = np.asarray(rvec, dtype=np.float64).reshape(3, 1)
-    t = np.asarray(tvec, dtype=np.float64).reshape(3)
-    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(t))):
-        return None
-    rot, _ = cv2.Rodrigues(r)
-    pose = np.eye(4)
-    pose[:3, :3] = np.asarray(rot, dtype=np.float64)
-    pose[:3, 3] = t
-    return as_transform(pose, "object_in_camera")
-
-
-def _refine(
-    model: FloatArray, pixels: FloatArray, matrix: FloatArray, start: FloatArray | None
-) -> FloatArray | None:
-    """Levenberg-Marquardt refinement of the reprojection error from ``start``."""
-    if start is None:
-        return None
-    r, _ = cv2.Rodrigues(start[:3, :3])
-    r = np.array(r, dtype=np.float64).reshape(3, 1)
-    t = np.array(start[:3, 3], dtype=np.float64).reshape(3, 1)
-    r_out, t_out = cv2.solvePnPRefineLM(model, pixels, matrix, None, r, t, _LM_CRITERIA)
-    return _pose_from(r_out, t_out)
-
-
-def _plane_frame(model: FloatArray) -> FloatArray:
-    """(4, 4) object_in_plane: the best-fit plane of the points is its z = 0 plane."""
-    centre = model.mean(axis=0)
-    _, _, vt = np.linalg.svd(model - centre)
-    rot = vt.copy()
-    if np.linalg.det(rot) < 0:
-        rot[2] *= -1.0
-    out = np.eye(4)
-    out[:3, :3] = rot
-    out[:3, 3] = -rot @ centre
-    return out
-
-
-def _candidates(model: FloatArray, pixels: FloatArray, matrix: FloatArray) -> list[FloatArray]:
-    """LM-refined poses from SQPnP and from IPPE on the points flattened to their plane.
-
-    SQPnP gives the global solution for any configuration; the two IPPE starts expose the
-    second local minimum of planar and near-planar targets (the ambiguity test needs it).
-    """
-    starts: list[FloatArray | None] = []
-    try:
-        _, rvecs, tvecs, _ = cv2.solvePnPGeneric(
-            model, pixels, matrix, None, flags=cv2.SOLVEPNP_SQPNP
-        )
-    except cv2.error:  # e.g. SQPnP's check that the image points are not too concentrated
-        rvecs, tvecs = (), ()
-    starts.extend(_pose_from(r, t) for r, t in zip(rvecs, tvecs, strict=True))
-    object_in_plane = _plane_frame(model)
-    flat = model @ object_in_plane[:3, :3].T + object_in_plane[:3, 3]
-    flat[:, 2] = 0.0
-    try:
-        _, rvecs, tvecs, _ = cv2.solvePnPGeneric(
-            flat, pixels, matrix, None, flags=cv2.SOLVEPNP_IPPE
-        )
-    except cv2.error:  # flattened points degenerate for IPPE: SQPnP alone decides
-        rvecs, tvecs = (), ()
-    for r, t in zip(rvecs, tvecs, strict=True):
-        plane_in_camera = _pose_from(r, t)
-        starts.append(None if plane_in_camera is None else plane_in_camera @ object_in_plane)
-    refined = (_refine(model, pixels, matrix, start) for start in starts)
-    return [pose for pose in refined if pose is not None]
-
-
-def _distinct(a: FloatArray, b: FloatArray, distance: float) -> bool:
-    angle = rotation_angle(a[:3, :3].T @ b[:3, :3])
-    shift = float(np.linalg.norm(a[:3, 3] - b[:3, 3]))
-    return angle > DISTINCT_TOLERANCE or shift > DISTINCT_TOLERANCE * distance
-
-
-def _sensitivity(camera: Camera, pose: FloatArray, model: FloatArray) -> tuple[float, float, float]:
-    """Condition number and predicted RMS errors (mm, deg) per px of the pose.
-
-    The pose is perturbed as ``R <- exp([w]) R``, ``t <- t + dt`` (both in the camera
-    frame), so ``|w|`` is the rotation error angle and ``|dt|`` the translation error.
-    """
-    pts = model @ pose[:3, :3].T + pose[:3, 3]
-    x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
-    p = pts.shape[0]
-    dproj = np.zeros((p, 2, 3))
-    dproj[:, 0, 0] = camera.fx / z
-    dproj[:, 0, 2] = -camera.fx * x / z**2
-    dproj[:, 1, 1] = camera.fy / z
-    dproj[:, 1, 2] = -camera.fy * y / z**2
-    rotated = pts - pose[:3, 3]
-    skew = np.zeros((p, 3, 3))  # d(point)/dw = -[R X]_x
-    skew[:, 0, 1], skew[:, 0, 2] = rotated[:, 2], -rotated[:, 1]
-    skew[:, 1, 0], skew[:, 1, 2] = -rotated[:, 2], rotated[:, 0]
-    skew[:, 2, 0], skew[:, 2, 1] = rotated[:, 1], -rotated[:, 0]
-    jac = np.concatenate([dproj @ skew, dproj], axis=2).reshape(2 * p, 6)
-    distance = max(float(np.linalg.norm(pose[:3, 3])), 1e-9)
-    scaled = jac * np.array([1.0, 1.0, 1.0, distance, distance, distance])
-    sv = np.linalg.svd(scaled, compute_uv=False)
-    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    if not math.isfinite(condition) or condition > CONDITION_LIMIT:
-        return condition, math.inf, math.inf
-    cov = np.linalg.inv(jac.T @ jac)
-    rot_deg = math.degrees(math.sqrt(max(float(np.trace(cov[:3, :3])), 0.0)))
-    trans_mm = 1e3 * math.sqrt(max(float(np.trace(cov[3:, 3:])), 0.0))
-    return condition, trans_mm, rot_deg
 
 
 def estimate_pose(
@@ -444,7 +198,7 @@ def estimate_pose(
         )
     matrix = camera.matrix
     try:
-        poses = _candidates(np.ascontiguousarray(model), np.ascontiguousarray(pix), matrix)
+        poses = candidate_poses(np.ascontiguousarray(model), np.ascontiguousarray(pix), matrix)
     except cv2.error as exc:
         raise PoseEstimationError(
             f"{label}: OpenCV could not solve the pose: {exc}",
@@ -472,7 +226,7 @@ def estimate_pose(
     scored.sort(key=lambda s: s[0])
     rms, best, residuals = scored[0]
     distance = float(np.linalg.norm(best[:3, 3]))
-    others = [s for s in scored[1:] if _distinct(best, s[1], distance)]
+    others = [s for s in scored[1:] if distinct_poses(best, s[1], distance)]
     alternative = others[0][0] if others else None
     worst = int(np.argmax(residuals))
     if rms > threshold:
@@ -488,7 +242,7 @@ def estimate_pose(
             },
             expected=f"RMS <= {threshold:g} px",
         )
-    condition, trans_mm, rot_deg = _sensitivity(camera, best, model)
+    condition, trans_mm, rot_deg = sensitivity(camera, best, model)
     if not math.isfinite(trans_mm):
         raise PoseEstimationError(
             f"{label}: the points do not determine the pose (pixel Jacobian condition "

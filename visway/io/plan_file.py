@@ -14,18 +14,32 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway.camera import Camera
-from visway.errors import PlanFileError, VisWayError
+from visway.errors import PlanFileError, RobotModelError, VisWayError
 from visway.planning.plan import Plan
 from visway.planning.task import Task
 from visway.pose_estimation import ViewEstimates
 from visway.robot import A465_URDF, Robot
+from visway.robots import KNOWN_ROBOTS, robot_urdf
 from visway.target import Box, Target
 from visway.trajectory import INTERPOLATION_NAMES
 
-__all__ = ["PLAN_FORMAT", "PlanDocument", "load_plan_file", "plan_to_dict", "write_plan"]
+__all__ = [
+    "PLAN_FORMAT",
+    "ROBOT_SOURCES",
+    "PlanDocument",
+    "load_plan_file",
+    "plan_to_dict",
+    "robot_source",
+    "write_plan",
+]
 
 PLAN_FORMAT = "visway.plan/1"
 FloatArray = NDArray[np.float64]
+
+#: Values of ``robot.source``: how the plan's robot is re-created.
+ROBOT_SOURCES = ("builtin", "example-robot-data", "urdf")
+
+_LIMIT_KEYS = ("lower", "upper", "velocity", "acceleration")
 
 
 def _num(value: float | None) -> float | None:
@@ -33,6 +47,25 @@ def _num(value: float | None) -> float | None:
     if value is None or not math.isfinite(value):
         return None
     return float(value)
+
+
+def robot_source(robot: Robot) -> str:
+    """Where a robot comes from, one of :data:`ROBOT_SOURCES`.
+
+    ``"builtin"`` for the bundled A465 URDF, ``"example-robot-data"`` for a robot named
+    after a known ``example-robot-data`` arm whose URDF is that arm's
+    (:meth:`Robot.from_name`), ``"urdf"`` otherwise.
+    """
+    path = robot.urdf_path
+    if path is not None and path == A465_URDF.resolve():
+        return "builtin"
+    if path is not None and robot.name in KNOWN_ROBOTS:
+        try:
+            if robot_urdf(robot.name).resolve() == path.resolve():
+                return "example-robot-data"
+        except RobotModelError:
+            pass
+    return "urdf"
 
 
 def plan_to_dict(
@@ -55,6 +88,7 @@ def plan_to_dict(
         "robot": {
             "name": robot.name,
             "builtin": robot.name if robot.urdf_path == A465_URDF.resolve() else None,
+            "source": robot_source(robot),
             "urdf": str(robot.urdf_path) if robot.urdf_path else None,
             "flange_frame": robot.flange_frame,
             "camera_in_flange": robot.camera_in_flange.tolist(),
@@ -225,9 +259,14 @@ def _array(value: Any, key: str, ndim: int) -> FloatArray:
 def load_plan_file(path: str | Path) -> PlanDocument:
     """Read and validate a ``visway.plan/1`` file.
 
+    The robot is re-created as it was planned on: the built-in A465, an
+    ``example-robot-data`` arm by name (``robot.source``) or the URDF file, with the
+    recorded tip frame, camera mount and joint limits (``robot.limits``; files without
+    them get the model's).
+
     Raises:
         PlanFileError: Not a file, not JSON, wrong format tag, missing keys, bad values, or
-            the URDF it names is missing.
+            the URDF (or ``example-robot-data`` robot) it names is missing.
     """
     file = Path(path)
     if not file.is_file():
@@ -261,22 +300,52 @@ def load_plan_file(path: str | Path) -> PlanDocument:
         ) from exc
 
 
-def _parse(raw: dict[str, Any]) -> PlanDocument:
-    robot_raw = raw["robot"]
+def _limits(robot_raw: dict[str, Any]) -> dict[str, FloatArray]:
+    """The recorded joint limits as :class:`Robot` arguments (none in old files)."""
+    limits = robot_raw.get("limits")
+    if limits is None:
+        return {}
+    if not isinstance(limits, dict):
+        raise PlanFileError("robot.limits: must be an object", received=limits, expected="object")
+    return {
+        key: _array(limits[key], f"robot.limits.{key}", 1) for key in _LIMIT_KEYS if key in limits
+    }
+
+
+def _robot(robot_raw: Any) -> Robot:
+    """Re-create the plan's robot: its source, tip frame, camera mount and limits."""
     if not isinstance(robot_raw, dict):
         raise PlanFileError("robot: must be an object", received=robot_raw, expected="object")
     mount = _array(robot_raw["camera_in_flange"], "robot.camera_in_flange", 2)
+    limits = _limits(robot_raw)
+    source = robot_raw.get("source")
+    if source is not None and source not in ROBOT_SOURCES:
+        raise PlanFileError(
+            f"robot.source: {source!r} is not one of {', '.join(ROBOT_SOURCES)}",
+            received=source,
+            expected=ROBOT_SOURCES,
+        )
     if robot_raw.get("builtin") == "crs_a465":
-        robot = Robot.a465(mount)
-    else:
-        urdf = robot_raw.get("urdf")
-        if not isinstance(urdf, str) or not Path(urdf).is_file():
-            raise PlanFileError(
-                f"robot.urdf: the URDF {urdf!r} named by the plan is missing",
-                received=urdf,
-                expected="an existing URDF file",
-            )
-        robot = Robot.from_urdf(urdf, str(robot_raw.get("flange_frame", "flange")), mount)
+        return Robot.a465(mount, **limits)
+    if source == "example-robot-data":  # an unknown name raises, listing the known ones
+        flange = robot_raw.get("flange_frame")
+        tip = None if flange is None else str(flange)
+        return Robot.from_name(str(robot_raw.get("name")), tip, mount, **limits)
+    urdf = robot_raw.get("urdf")
+    if not isinstance(urdf, str) or not Path(urdf).is_file():
+        raise PlanFileError(
+            f"robot.urdf: the URDF {urdf!r} named by the plan is missing",
+            received=urdf,
+            expected="an existing URDF file",
+        )
+    kwargs: dict[str, Any] = dict(limits)
+    if isinstance(robot_raw.get("name"), str):
+        kwargs["name"] = robot_raw["name"]
+    return Robot.from_urdf(urdf, str(robot_raw.get("flange_frame", "flange")), mount, **kwargs)
+
+
+def _parse(raw: dict[str, Any]) -> PlanDocument:
+    robot = _robot(raw["robot"])
     cam = raw["camera"]
     camera = Camera(
         width=int(cam["width"]),

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from visway.figures import verdict_colors
 from visway.io.plan_file import PlanDocument
+from visway.preview._visuals import robot_visuals, visual_poses
 from visway.visibility import VisibilityChecker
 
 __all__ = ["TARGET_COLOR", "PreviewScene", "build_scene", "candidate_labels", "hex_color"]
@@ -53,12 +54,6 @@ _VIEW_DIRECTION = np.array([1.0, -1.25, 0.75])
 def hex_color(color: str) -> int:
     """``"#rrggbb"`` as the integer Meshcat materials take."""
     return int(color.lstrip("#"), 16)
-
-
-def _rgba_int(rgba: Any) -> tuple[int, float]:
-    r, g, b, a = (float(x) for x in rgba)
-    value = (round(r * 255) << 16) | (round(g * 255) << 8) | round(b * 255)
-    return value, a
 
 
 @dataclass(frozen=True)
@@ -117,57 +112,6 @@ def candidate_labels(raw: dict[str, Any]) -> list[tuple[int, str, FloatArray]]:
     return out
 
 
-@dataclass
-class _Visual:
-    name: str
-    joint: int
-    placement: FloatArray
-    geometry: Any
-    color: int
-    opacity: float
-
-
-def _visuals(doc: PlanDocument) -> list[_Visual]:
-    import meshcat.geometry as mg
-
-    robot = doc.robot
-    path = robot.urdf_path
-    if path is None:
-        return []
-    gmodel = pin.buildGeomFromUrdf(robot.model, str(path), pin.GeometryType.VISUAL)
-    out = []
-    y_to_z = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
-    for obj in gmodel.geometryObjects:
-        shape = obj.geometry
-        kind = type(shape).__name__
-        placement = np.array(obj.placement.homogeneous)
-        if kind == "Box":
-            geom: Any = mg.Box((2.0 * np.asarray(shape.halfSide)).tolist())
-        elif kind == "Cylinder":
-            geom = mg.Cylinder(2.0 * float(shape.halfLength), float(shape.radius))
-            placement = placement @ y_to_z  # three.js cylinders run along y
-        elif kind == "Sphere":
-            geom = mg.Sphere(float(shape.radius))
-        else:
-            mesh = str(obj.meshPath)
-            loaders = {".stl": mg.StlMeshGeometry, ".obj": mg.ObjMeshGeometry}
-            loader = loaders.get(mesh[-4:].lower())
-            if loader is None:
-                continue
-            geom = loader.from_file(mesh)
-            placement = placement @ np.diag([*np.asarray(obj.meshScale, dtype=float), 1.0])
-        color, opacity = _rgba_int(obj.meshColor)
-        out.append(_Visual(obj.name, int(obj.parentJoint), placement, geom, color, opacity))
-    return out
-
-
-def _poses(doc: PlanDocument, visuals: list[_Visual], q: FloatArray) -> list[FloatArray]:
-    model = doc.robot.model
-    data = model.createData()
-    pin.forwardKinematics(model, data, q)
-    return [np.array(data.oMi[v.joint].homogeneous) @ v.placement for v in visuals]
-
-
 def _translation(p: Any) -> FloatArray:
     out = np.eye(4)
     out[:3, 3] = np.asarray(p, dtype=np.float64)
@@ -223,7 +167,7 @@ def build_scene(
     target_center = vertices.mean(axis=0)
     target_depth = np.maximum(depth.mean(axis=1), 0.05)
     image_depth = float(np.clip(0.55 * np.min(target_depth), 0.04, 0.4))
-    visuals = _visuals(doc)
+    visuals = robot_visuals(doc.robot)
 
     # Framing: centre the scene on the robot, the target and the camera path.
     model = doc.robot.model
@@ -276,7 +220,7 @@ def build_scene(
     vis["target/frame"].set_transform(doc.object_in_base)
 
     # The robot at the first sample.
-    first = _poses(doc, visuals, doc.q[0])
+    first = visual_poses(doc.robot, visuals, doc.q[0])
     for v, pose in zip(visuals, first, strict=True):
         node = vis[f"robot/{v.name}"]
         node.set_object(v.geometry, mg.MeshPhongMaterial(color=v.color, opacity=v.opacity))
@@ -288,14 +232,14 @@ def build_scene(
         color = hex_color(colors.get(label, "#808080"))
         if q.shape != (doc.robot.dof,):
             continue
-        for v, pose in zip(visuals, _poses(doc, visuals, q), strict=True):
+        for v, pose in zip(visuals, visual_poses(doc.robot, visuals, q, ghost=True), strict=True):
             if v.joint == 0:
                 continue  # the fixed base is the same for every candidate
             node = vis[f"ghosts/ik{index}_{label}/{v.name}"]
             material = mg.MeshLambertMaterial(
                 color=color, opacity=_GHOST_OPACITY, transparent=True, depthWrite=False
             )
-            node.set_object(v.geometry, material)
+            node.set_object(v.ghost, material)
             # Slightly thinner than the robot, so that it hides inside the robot where
             # both coincide instead of z-fighting with it.
             node.set_transform(pose @ np.diag([_GHOST_SHRINK] * 3 + [1.0]))
@@ -360,7 +304,7 @@ def build_scene(
     anim = Animation(default_framerate=cam.fps)
     for i in range(n_frames):
         with anim.at_frame(vis, float(doc.t[i] * cam.fps)) as frame:
-            for v, pose in zip(visuals, _poses(doc, visuals, doc.q[i]), strict=True):
+            for v, pose in zip(visuals, visual_poses(doc.robot, visuals, doc.q[i]), strict=True):
                 frame[f"robot/{v.name}"].set_transform(pose)
             frame["camera"].set_transform(cam_poses[i])
             d = float(target_depth[i])

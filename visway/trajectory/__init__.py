@@ -12,7 +12,11 @@ import difflib
 
 from visway.errors import InvalidInputError
 from visway.trajectory.base import Interpolator, PiecewiseInterpolator, SegmentPlan, Trajectory
-from visway.trajectory.cartesian import CartesianKinematics, CartesianLinearInterpolator
+from visway.trajectory.cartesian import (
+    CartesianKinematics,
+    CartesianLinearInterpolator,
+    NearestIkKinematics,
+)
 from visway.trajectory.hermite import HermiteInterpolator
 from visway.trajectory.joint_linear import JointLinearInterpolator
 from visway.trajectory.joint_sequential import JointSequentialInterpolator
@@ -28,6 +32,7 @@ __all__ = [
     "JointLinearInterpolator",
     "JointSequentialInterpolator",
     "LSPBInterpolator",
+    "NearestIkKinematics",
     "PiecewiseInterpolator",
     "QuinticInterpolator",
     "SegmentPlan",

@@ -3,115 +3,32 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, cast
 
 import numpy as np
 
 from visway.errors import InterpolationError, InvalidInputError, ShapeError, UnreachablePoseError
-from visway.geometry import as_transform, slerp_rotation
+from visway.geometry import as_transform
 from visway.limits import JointLimits
 from visway.trajectory.base import FloatArray, PiecewiseInterpolator
+from visway.trajectory.cartesian_kinematics import CartesianKinematics, NearestIkKinematics
+from visway.trajectory.cartesian_plan import CartesianSegmentPlan, FlangeLine, joint_difference
 
-__all__ = ["CartesianKinematics", "CartesianLinearInterpolator", "CartesianSegmentPlan"]
+__all__ = [
+    "CartesianKinematics",
+    "CartesianLinearInterpolator",
+    "CartesianSegmentPlan",
+    "NearestIkKinematics",
+]
 
 _TWO_PI = 2.0 * math.pi
 
+#: Joints of a non-redundant arm for a flange pose (6-D task).
+_TASK_DOF = 6
 
-@runtime_checkable
-class CartesianKinematics(Protocol):
-    """Forward and (all-solution) inverse kinematics of the flange."""
-
-    def flange_pose(self, q: FloatArray) -> FloatArray:
-        """Flange pose in the base frame, (4, 4), for joint values ``q`` (n,) [rad]."""
-        ...
-
-    def ik_solutions(self, flange_in_base: FloatArray) -> FloatArray:
-        """All joint solutions (K, n) [rad] reaching the (4, 4) flange pose.
-
-        May return K = 0 rows or raise :class:`~visway.errors.UnreachablePoseError`
-        when the pose is out of reach.
-        """
-        ...
-
-
-def _joint_distance(a: FloatArray, b: FloatArray, wrap: bool) -> FloatArray:
-    """Per-joint difference ``a - b``, wrapped to [-pi, pi) when ``wrap``."""
-    diff = a - b
-    if wrap:
-        diff = np.mod(diff + math.pi, _TWO_PI) - math.pi
-    out: FloatArray = diff
-    return out
-
-
-@dataclass
-class _Line:
-    """The flange line of one segment: start pose and displacement."""
-
-    p0: FloatArray
-    dp: FloatArray
-    r0: FloatArray
-    r1: FloatArray
-
-    def pose(self, fraction: float) -> FloatArray:
-        out = np.eye(4)
-        out[:3, :3] = slerp_rotation(self.r0, self.r1, fraction)
-        out[:3, 3] = self.p0 + fraction * self.dp
-        return out
-
-
-@dataclass(frozen=True)
-class CartesianSegmentPlan:
-    """Flange lines between consecutive waypoints, with the IK tracking needed to sample them.
-
-    Attributes:
-        waypoints: Joint waypoints [rad], shape (M, n).
-        durations: Segment durations [s], shape (M - 1,).
-        fine_fractions: Per segment, the fine-grid fractions along the line, (S + 1,).
-        fine_q: Per segment, the tracked IK solution at each fine fraction, (S + 1, n)
-            (first row the start waypoint).
-        interpolator: The interpolator whose IK tracking and options are used.
-        limits: The joint limits (position limits are checked while tracking).
-        lines: Per segment, the flange line, or ``None`` for identical waypoints.
-    """
-
-    waypoints: FloatArray
-    durations: FloatArray
-    fine_fractions: tuple[FloatArray, ...] = field(repr=False)
-    fine_q: tuple[FloatArray, ...] = field(repr=False)
-    interpolator: CartesianLinearInterpolator = field(repr=False)
-    limits: JointLimits = field(repr=False)
-    lines: tuple[_Line | None, ...] = field(repr=False)
-
-    def evaluate(self, segment: int, local_times: FloatArray) -> FloatArray:
-        """Joint values [rad] (K, n) at ``local_times`` (K,) [s] into ``segment``.
-
-        IK is solved at every requested time; the solution kept is the one closest to
-        the latest preceding point, either the previous requested time or the fine-grid
-        point before it (the fine grid was tracked while planning).
-
-        Raises:
-            InterpolationError: IK fails or jumps at a requested time.
-        """
-        line = self.lines[segment]
-        fractions = self.fine_fractions[segment]
-        fine_q = self.fine_q[segment]
-        out = np.empty((local_times.shape[0], self.waypoints.shape[1]))
-        if line is None:  # zero-duration segment (identical waypoints)
-            out[:] = self.waypoints[segment]
-            return out
-        dur = float(self.durations[segment])
-        prev_f = 0.0
-        prev_q = self.waypoints[segment]
-        for k, t in enumerate(local_times.tolist()):
-            f = min(max(t / dur, 0.0), 1.0) if dur > 0.0 else 1.0
-            fine_k = int(np.searchsorted(fractions, f, side="right") - 1)
-            if fractions[fine_k] > prev_f:
-                prev_f, prev_q = float(fractions[fine_k]), fine_q[fine_k]
-            q = self.interpolator._track(line, f, prev_q, self.limits, segment)
-            out[k] = q
-            prev_f, prev_q = f, q
-        return out
+#: Longest per-joint pull [rad] toward the next waypoint applied to a local IK seed, as a
+#: share of ``jump_threshold`` (redundant arms only, see :meth:`CartesianLinearInterpolator.plan`).
+_PULL_SHARE = 0.1
 
 
 class CartesianLinearInterpolator(PiecewiseInterpolator):
@@ -129,6 +46,15 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
 
     At sampling time IK is solved at every returned sample (never interpolated). The
     segment ends are the waypoints themselves.
+
+    Kinematics without a closed-form IK that can solve locally
+    (:class:`NearestIkKinematics`, e.g. a :class:`~visway.robot.Robot` with numeric IK)
+    are tracked with one local solve per step, ``ik_nearest(pose, seed)``, instead of
+    enumerating every solution: the seed is the previous point (on redundant arms, more
+    than 6 joints, pulled toward the next waypoint by the step's share of the remaining
+    joint difference, at most ``jump_threshold / 10`` per joint, so that the self-motion
+    arrives at the waypoint). The checks and errors are the same; :attr:`local_ik`
+    tells which tracking is used.
 
     Args:
         kinematics: Forward/inverse kinematics, see :class:`CartesianKinematics`.
@@ -192,6 +118,10 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
         self.branch_tolerance = float(branch_tolerance)
         self.wrap_angles = bool(wrap_angles)
         self.check_position_limits = bool(check_position_limits)
+        #: Whether lines are tracked by local IK (``ik_nearest``) rather than all solutions.
+        self.local_ik = isinstance(kinematics, NearestIkKinematics) and not bool(
+            kinematics.has_closed_form_ik
+        )
 
     @staticmethod
     def _error(
@@ -231,21 +161,54 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
             )
         return sols
 
+    def _local_solution(
+        self, pose: FloatArray, seed: FloatArray, segment: int, fraction: float
+    ) -> FloatArray:
+        """The local IK solution (1, n) near ``seed`` (n,) [rad]."""
+        kinematics = cast(NearestIkKinematics, self.kinematics)
+        try:
+            raw = kinematics.ik_nearest(pose, seed)
+        except UnreachablePoseError as exc:
+            raise self._error(
+                segment, fraction, "unreachable", f"the line leaves the workspace ({exc})"
+            ) from exc
+        q = np.asarray(raw, dtype=np.float64)
+        if q.shape != seed.shape:
+            raise ShapeError(
+                f"ik_nearest must return shape {seed.shape}, got {q.shape}",
+                received=q.shape,
+                expected=seed.shape,
+            )
+        if not np.all(np.isfinite(q)):
+            raise self._error(
+                segment, fraction, "unreachable", "IK returned only non-finite values"
+            )
+        return q[None, :]
+
     def _track(
         self,
-        line: _Line,
+        line: FlangeLine,
         fraction: float,
         previous: FloatArray,
         limits: JointLimits,
         segment: int,
+        seed: FloatArray | None = None,
     ) -> FloatArray:
         """IK solution at ``fraction`` of ``line`` closest to ``previous`` (n,) [rad].
+
+        With local IK (:attr:`local_ik`) the one solution found from ``seed`` (default
+        ``previous``); otherwise the closest of all solutions.
 
         Raises:
             InterpolationError: No solution, a jump above ``jump_threshold`` or (when
                 checked) a solution outside the position limits.
         """
-        sols = self._solutions(line.pose(fraction), previous.shape[0], segment, fraction)
+        pose = line.pose(fraction)
+        if self.local_ik:
+            start = previous if seed is None else seed
+            sols = self._local_solution(pose, start, segment, fraction)
+        else:
+            sols = self._solutions(pose, previous.shape[0], segment, fraction)
         if self.wrap_angles:
             sols = sols + _TWO_PI * np.round((previous - sols) / _TWO_PI)
         dist = np.max(np.abs(sols - previous), axis=1)
@@ -288,7 +251,7 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
         durations = np.zeros(n_seg)
         fine_f: list[FloatArray] = []
         fine_q: list[FloatArray] = []
-        lines: list[_Line | None] = []
+        lines: list[FlangeLine | None] = []
         for j in range(n_seg):
             q_start, q_end = waypoints[j], waypoints[j + 1]
             if np.array_equal(q_start, q_end):
@@ -296,7 +259,7 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
                 fine_f.append(grid[:1])
                 fine_q.append(q_start[None, :])
                 continue
-            line = _Line(
+            line = FlangeLine(
                 p0=poses[j][:3, 3],
                 dp=poses[j + 1][:3, 3] - poses[j][:3, 3],
                 r0=poses[j][:3, :3],
@@ -304,8 +267,10 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
             )
             track = np.empty((grid.shape[0], waypoints.shape[1]))
             track[0] = q_start
+            pull = self.local_ik and waypoints.shape[1] > _TASK_DOF
             for k in range(1, grid.shape[0]):
-                track[k] = self._track(line, float(grid[k]), track[k - 1], limits, j)
+                seed = self._pulled(track[k - 1], q_end, grid[k - 1], grid[k]) if pull else None
+                track[k] = self._track(line, float(grid[k]), track[k - 1], limits, j, seed)
             self._check_end(track[-1], q_end, j)
             slopes = np.diff(track, axis=0) / np.diff(grid)[:, None]  # (S, n) [rad]
             peak = np.max(np.abs(slopes), axis=0)
@@ -325,8 +290,21 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
             lines=tuple(lines),
         )
 
+    def _pulled(self, previous: FloatArray, goal: FloatArray, f0: float, f1: float) -> FloatArray:
+        """Local IK seed for the step ``f0 -> f1``: ``previous`` moved toward ``goal``.
+
+        By the step's share of the remaining (wrapped) joint difference, or not at all
+        when that would move some joint by more than ``jump_threshold / 10`` (a waypoint
+        on another branch is not pulled toward).
+        """
+        step = (f1 - f0) / (1.0 - f0) * joint_difference(goal, previous, self.wrap_angles)
+        if float(np.max(np.abs(step))) > _PULL_SHARE * self.jump_threshold:
+            return previous
+        out: FloatArray = previous + step
+        return out
+
     def _check_end(self, tracked: FloatArray, waypoint: FloatArray, segment: int) -> None:
-        wrapped = np.abs(_joint_distance(tracked, waypoint, self.wrap_angles))
+        wrapped = np.abs(joint_difference(tracked, waypoint, self.wrap_angles))
         if float(np.max(wrapped)) > self.branch_tolerance:
             joints = [int(i) + 1 for i in np.flatnonzero(wrapped > self.branch_tolerance)]
             raise self._error(
