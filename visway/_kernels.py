@@ -508,6 +508,12 @@ def dls_inverse(J, epsilon, damping_max, use_dls):
 def _damping(J, epsilon, damping_max, use_dls):
     """Smallest singular value of J (via the smaller Gram matrix) and the DLS damping mu^2."""
     gram = J @ J.T if J.shape[1] >= J.shape[0] else J.T @ J
+    return _damping_from_gram(gram, epsilon, damping_max, use_dls)
+
+
+@njit(cache=True)
+def _damping_from_gram(gram, epsilon, damping_max, use_dls):
+    """Like :func:`_damping`, from the Gram matrix ``J J^T`` (or ``J^T J``)."""
     s_min = np.sqrt(max(np.linalg.eigvalsh(gram)[0], 0.0))
     mu2 = 0.0
     if use_dls and s_min < epsilon:
@@ -592,6 +598,8 @@ def ibvs_run(
     J = np.empty((6, n))
     L = np.empty((2 * P, 6))
     e = np.empty(2 * P)
+    A6 = np.empty((6, 6))
+    b6 = np.empty(6)
     status = IBVS_ITERATION_CAP
     k = 0
     initial_rms = 0.0
@@ -636,7 +644,8 @@ def ibvs_run(
             L[2 * j + 1, 4] = -x * y
             L[2 * j + 1, 5] = -x
         rms[k] = np.sqrt(err2 / P)
-        s_min, mu2 = _damping(J, epsilon, damping_max, use_dls)
+        gram = J @ J.T if n >= 6 else J.T @ J
+        s_min, mu2 = _damping_from_gram(gram, epsilon, damping_max, use_dls)
         sig[k] = s_min
         if k == 0:
             initial_rms = rms[0]
@@ -675,12 +684,26 @@ def ibvs_run(
             status = IBVS_ITERATION_CAP
             break
         # camera twist v = -gain * L^+ e, via normal equations (L has full column rank)
-        A = L.T @ L
-        b = L.T @ e
-        v = np.linalg.solve(A, b)
+        for r in range(6):
+            acc = 0.0
+            for i2 in range(2 * P):
+                acc += L[i2, r] * e[i2]
+            b6[r] = acc
+            for c in range(r, 6):
+                acc = 0.0
+                for i2 in range(2 * P):
+                    acc += L[i2, r] * L[i2, c]
+                A6[r, c] = acc
+                A6[c, r] = acc
+        v = np.linalg.solve(A6, b6)
         for i in range(6):
             v[i] = -gain * v[i]
-        qdot = _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls)
+        if mu2 == 0.0 and s_min < 1e-9:
+            qdot = _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls)
+        else:
+            for i2 in range(gram.shape[0]):
+                gram[i2, i2] += mu2
+            qdot = J.T @ np.linalg.solve(gram, v) if n >= 6 else np.linalg.solve(gram, J.T @ v)
         for i in range(n):
             q[i] += dt * qdot[i]
     return path[: k + 1].copy(), rms[: k + 1].copy(), sig[: k + 1].copy(), status, k
