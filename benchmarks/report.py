@@ -30,10 +30,9 @@ PROFILE_NOTES = {
         "N=1e5 case (an unpreempted call) is the figure to compare with the goal."
     ),
     "ik": (
-        "Profile: `a465_ik` is scalar Python `math` code (8 candidate branches, each checked "
-        "against the DH forward kinematics before it is returned); the interpreter cost of "
-        "that Python code is the floor, not arithmetic. Reaching 5 us needs the solver in a "
-        "Numba kernel (not part of this change: `visway/ik_a465.py` belongs to another task)."
+        "Profile: `a465_ik` runs the closed form in a Numba kernel (`a465_ik_kernel`: 8 "
+        "branches, each checked against the forward kinematics); what remains is the Python "
+        "call, the input check and the result array."
     ),
     "plan1": (
         "Profile: the plan of experiment 1 is Python orchestration (pose chain, the IK above, "
@@ -41,11 +40,11 @@ PROFILE_NOTES = {
         "few microseconds of it."
     ),
     "plan2": (
-        "Profile: ~830 IBVS iterations; per iteration the 6x6 SVD of the damped "
-        "least-squares inverse (`np.linalg.svd` = LAPACK gesdd from Numba) costs ~12 us "
-        "under load, against ~1.8 us for the camera Jacobian and ~1.7 us for the normal "
-        "equations of L. A closed-form/Jacobi 6x6 SVD would remove most of it but changes "
-        "`dls_inverse` results at round-off level, so it was not done here."
+        "Profile: ~1,060 IBVS iterations at ~4 us each (camera pose and Jacobian, the 8-vertex "
+        "interaction matrix and its normal equations, the eigenvalues of the 6x6 Gram matrix "
+        "J J^T for the damping, two 6x6 solves); the remaining time is the candidate checks, "
+        "the waypoint recursion at 10x the frame rate and Python orchestration. The baseline "
+        "runs the same steps per iteration in NumPy + Pinocchio."
     ),
     "cold": (
         "Profile: a fresh process spends its time importing Pinocchio, NumPy, SciPy and "
@@ -144,9 +143,9 @@ def _goal_lines(cases: dict[str, list[dict[str, Any]]]) -> list[str]:
                     ">= 1.7x the one-thread figure (2 cores)",
                     f"{ratio:.2f}x",
                     ratio >= 1.7,
-                    f"Batch: {ratio:.2f}x against 1.7x; both cores are shared with another "
-                    "CPU-heavy process during this run (see load), so the second thread gets "
-                    "only part of a core.",
+                    f"Batch: {ratio:.2f}x against 1.7x. The two threads only reach the goal "
+                    "when the second core is free: check the load average of the run (another "
+                    "process on the machine takes the second thread's core).",
                 )
     rows = cases.get("A465 IK, one pose, all solutions", [])
     v, peer = _find(rows, "visway a465_ik"), _find(rows, "peer")
@@ -279,9 +278,9 @@ def render(data: dict[str, Any], mach: dict[str, str]) -> str:
     reason = peer_available()
     lines += [
         "",
-        "The machine has 2 cores shared with other work (the load average above includes a "
-        "concurrent CPU-heavy process), so figures are medians and ratios are taken between "
-        "cases measured in the same run.",
+        "The machine has 2 cores that may be shared with other work (the load average above "
+        "says how busy it was), so figures are medians and ratios are taken between cases "
+        "measured in the same run.",
         "",
         "Peer toolchain (Robotics Toolbox + Machine Vision Toolbox): "
         + (
