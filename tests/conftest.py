@@ -54,6 +54,15 @@ def make_task(
     )
 
 
+def make_plan_file(path):  # type: ignore[no-untyped-def]
+    """Plan :func:`make_task` and write its ``plan.json`` to ``path``."""
+    from visway.io.plan_file import write_plan
+    from visway.planning.planner import plan
+
+    task = make_task()
+    return write_plan(path, plan(task), task, force=True)
+
+
 @pytest.fixture(scope="session")
 def a465() -> Robot:
     return Robot.a465()

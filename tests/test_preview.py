@@ -15,14 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import make_plan_file
 
-from visway.camera import xc_hr70
 from visway.cli import main
 from visway.errors import InvalidInputError, PlanFileError
-from visway.geometry import inverse
-from visway.io.plan_file import load_plan_file, write_plan
-from visway.planning.planner import plan
-from visway.planning.task import Task
+from visway.io.plan_file import load_plan_file
 from visway.preview import (
     DEFAULT_HOST,
     preview,
@@ -31,46 +28,9 @@ from visway.preview import (
     static_preview,
     write_static_preview,
 )
-from visway.robot import Robot
-from visway.target import Target
 from visway.visibility import VisibilityChecker
 
-
 # --------------------------------------------------------------------------- helpers
-def _look_at(position, target, roll_deg: float) -> np.ndarray:
-    z = np.asarray(target, float) - np.asarray(position, float)
-    z /= np.linalg.norm(z)
-    x = np.cross(z, (0.0, 0.0, 1.0))
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    c, s = np.cos(np.radians(roll_deg)), np.sin(np.radians(roll_deg))
-    out = np.eye(4)
-    out[:3, :3] = np.stack([x, y, z], 1) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    out[:3, 3] = position
-    return out
-
-
-def make_plan_file(path: Path) -> Path:
-    """A small plan on the A465 (object on the initial optical axis, goal orbiting it)."""
-    robot = Robot.a465()
-    q0 = np.radians([0, 30, 60, 0, 90, 0])
-    camera_in_base = robot.camera_pose(q0)
-    object_in_base = np.eye(4)
-    object_in_base[:3, 3] = camera_in_base[:3, 3] + camera_in_base[:3, 2] * 0.6
-    desired_camera = _look_at(
-        object_in_base[:3, 3] + np.array([-0.25, 0.4, 0.4]), object_in_base[:3, 3], 40.0
-    )
-    task = Task(
-        robot,
-        xc_hr70(6.0),
-        Target.cube(0.2),
-        q0,
-        inverse(camera_in_base) @ object_in_base,
-        inverse(desired_camera) @ object_in_base,
-        "joint_linear",
-        "hand",
-    )
-    return write_plan(path, plan(task), task, force=True)
 
 
 def decode_commands(html: str) -> list[dict]:
