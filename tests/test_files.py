@@ -306,3 +306,13 @@ def test_image_flags_need_model_points_and_exclude_poses() -> None:
     doc["target"]["object_in_camera_initial"] = {"translation_m": [0, 0, 0.6]}
     with pytest.raises(ScenarioError, match="not both"):
         parse_scenario(doc, IMAGES)
+
+
+def test_plan_file_unknown_keys_suggest_the_closest(planned, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    for where, key in (("", "waypionts"), ("camera", "margin"), ("robot", "flange_fram")):
+        raw = json.loads(planned[2].read_text())
+        (raw if not where else raw[where])[key] = 1
+        bad = tmp_path / "plan.json"
+        bad.write_text(json.dumps(raw))
+        with pytest.raises(PlanFileError, match=r"unknown key \(did you mean"):
+            load_plan_file(bad)

@@ -139,3 +139,10 @@ def test_robot_model_errors(tmp_path) -> None:  # type: ignore[no-untyped-def]
         Robot.from_urdf(bad)
     with pytest.raises(RobotModelError, match="flange"):
         Robot.from_urdf(Robot.a465().urdf_path, "tool0")  # type: ignore[arg-type]
+
+
+def test_task_rejects_wrong_types(hand_task: Task) -> None:
+    with pytest.raises(InvalidInputError, match="Camera"):
+        replace(hand_task, camera={"fx": 1000})
+    with pytest.raises(InvalidInputError, match="Target"):
+        replace(hand_task, target=Box.cube(0.2))

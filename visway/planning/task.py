@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway.camera import Camera
-from visway.errors import TargetNotVisibleError
+from visway.errors import InvalidInputError, TargetNotVisibleError
 from visway.geometry import as_transform
 from visway.posechain import PoseChain
 from visway.robot import Robot
@@ -77,6 +77,14 @@ class Task:
     name: str = "task"
 
     def __post_init__(self) -> None:
+        for attr, kind in (("robot", Robot), ("camera", Camera), ("target", Target)):
+            value = getattr(self, attr)
+            if not isinstance(value, kind):
+                raise InvalidInputError(
+                    f"task {attr} must be a visway {kind.__name__}, got {type(value).__name__}",
+                    received=type(value).__name__,
+                    expected=kind.__name__,
+                )
         q0 = self.robot.joints(self.q_initial, "q_initial")
         self.robot.limits.require_within(q0, "q_initial")
         q0.setflags(write=False)
