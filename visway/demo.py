@@ -166,8 +166,9 @@ def run_plan(
         if result.ibvs is not None:
             written.extend(waypoint_figures(task, result, out))
         if preview_html:
-            from visway.preview import write_static_preview
+            from visway.preview import save_figures, write_static_preview
 
+            written.extend(save_figures(written[0], out, prefix="plan_").values())
             written.append(write_static_preview(written[0], out / "preview.html"))
         for path in written:
             print(f"wrote {path}")
