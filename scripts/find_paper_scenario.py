@@ -59,6 +59,7 @@ from visway.errors import NoVisiblePlanError, VisWayError
 from visway.geometry import inverse, rpy_deg, transform_from
 from visway.io.scenario import load_scenario
 from visway.planning.planner import PlannerOptions, plan
+from visway.planning.task import view_margin as task_view_margin
 from visway.posechain import desired_flange_pose
 from visway.report import candidate_table
 from visway.robot import Robot
@@ -234,23 +235,7 @@ def view_rotation_angles(r_rel: np.ndarray) -> tuple[float, float]:
 
 def view_margin(camera: Camera, object_in_camera: np.ndarray) -> float:
     """Margin [px] of the cube seen at ``object_in_camera``."""
-    pts = Target.cube(EDGE_M).vertices_in(object_in_camera)
-    if np.any(pts[:, 2] <= camera.near_m):
-        return -math.inf
-    pix = camera.project(pts)
-    m = camera.margin_px
-    return float(
-        np.min(
-            np.minimum.reduce(
-                [
-                    pix[:, 0] - m,
-                    camera.width - m - pix[:, 0],
-                    pix[:, 1] - m,
-                    camera.height - m - pix[:, 1],
-                ]
-            )
-        )
-    )
+    return task_view_margin(camera, Target.cube(EDGE_M), object_in_camera)
 
 
 @dataclass

@@ -116,12 +116,7 @@ def save_image_trajectories(
         ax.axis("off")
     if suptitle:
         fig.suptitle(suptitle, fontsize=10)
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def verdict_colors() -> dict[str, str]:
@@ -197,12 +192,7 @@ def save_joint_trajectories(
         ax.tick_params(labelsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def save_candidate_summary(
@@ -266,6 +256,12 @@ def save_candidate_summary(
         ax_m.legend(handles=handles, fontsize=7, loc="lower right")
     if title:
         fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def _save(fig, path: str | Path) -> Path:  # type: ignore[no-untyped-def]
+    """Lay out, write (PNG, no timestamp metadata) and close a figure."""
+    plt = _pyplot()
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
