@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -43,14 +41,11 @@ def test_finds_the_closed_form_solutions_of_1000_a465_poses(
     rng = np.random.default_rng(2024)
     a465_numeric(a465.flange_pose(np.zeros(6)))  # compile
     found = total = extra = 0
-    elapsed = 0.0
     for q in rng.uniform(a465.limits.lower, a465.limits.upper, (1000, 6)):
         pose = a465.flange_pose(q)
         closed = a465_ik(pose)
         closed = closed[[a465.limits.within(s) for s in closed]]
-        start = time.perf_counter()
         numeric = a465_numeric(pose)
-        elapsed += time.perf_counter() - start
         for s in closed:
             total += 1
             found += bool(np.min(np.max(a465_numeric._gap(numeric, s), axis=1)) < 1e-6)
@@ -58,7 +53,7 @@ def test_finds_the_closed_form_solutions_of_1000_a465_poses(
             extra += bool(np.min(np.max(a465_numeric._gap(closed, s), axis=1)) > 1e-6)
     assert found / total >= 0.99
     assert extra == 0  # every numeric solution is one of the closed form's
-    assert elapsed / 1000 < 0.05  # [s] per pose (about 1 ms measured)
+    # time per pose: benchmarks/test_bench_numeric.py (about 1.3 ms measured)
 
 
 def test_solutions_reach_the_pose_inside_the_limits(ur5: Robot, panda: Robot) -> None:
@@ -176,8 +171,8 @@ class _AllSolutions:
     ("name", "q0_deg"),
     [("ur5", [0, -95, 80, -75, -90, 0]), ("panda", [20, -40, 30, -120, 40, 60, 10])],
 )
-def test_cartesian_segment_on_numeric_robots_is_fast_and_straight(
-    name: str, q0_deg: list[float], ur5: Robot, panda: Robot
+def test_cartesian_segment_on_numeric_robots_tracks_locally_and_straight(
+    name: str, q0_deg: list[float], ur5: Robot, panda: Robot, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     robot = {"ur5": ur5, "panda": panda}[name]
     q0 = np.radians(q0_deg)
@@ -186,11 +181,15 @@ def test_cartesian_segment_on_numeric_robots_is_fast_and_straight(
     q1 = robot.ik_nearest(robot.flange_pose(q0) @ _shift(0.05, 0.02, -0.03) @ turn, q0)
     interpolator = make_interpolator("cartesian_linear", robot)
     assert isinstance(interpolator, CartesianLinearInterpolator) and interpolator.local_ik
-    robot.ik_nearest(robot.flange_pose(q1), q1)  # compiled (cached) before timing
-    start = time.perf_counter()
+    enumerations = []
+    enumerate_all = robot.ik_solutions
+    monkeypatch.setattr(
+        robot, "ik_solutions", lambda pose: enumerations.append(1) or enumerate_all(pose)
+    )
     traj = interpolator.sample(np.stack([q0, q1]), robot.limits, 1000.0)
-    elapsed = time.perf_counter() - start
-    assert elapsed < 0.5  # [s]; about 0.03 s measured (0.25 s / 30 s before local IK)
+    # tracked by one local solve per step, never by enumerating every solution (speed:
+    # benchmarks/test_bench_numeric.py, about 0.03 s against 0.25 s / 30 s enumerating)
+    assert not enumerations
     np.testing.assert_array_equal(traj.q[[0, -1]], np.stack([q0, q1]))
     assert traj.t.shape[0] > 30
     p = np.array([robot.flange_pose(q)[:3, 3] for q in traj.q])
