@@ -64,7 +64,7 @@ from visway.posechain import desired_flange_pose
 from visway.report import candidate_table
 from visway.robot import Robot
 from visway.target import Target
-from visway.visibility import VisibilityChecker
+from visway.visibility import VisibilityChecker, border_margins
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO / "visway" / "data"
@@ -273,10 +273,7 @@ def path_margins(points_in_camera: np.ndarray, camera: Camera) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         u = camera.fx * x / z + camera.cx
         v = camera.fy * y / z + camera.cy
-        pix = np.minimum.reduce([u - m, camera.width - m - u, v - m, camera.height - m - v]).min(
-            axis=-1
-        )
-    pix = np.where(np.all(z > camera.near_m, axis=-1), pix, -np.inf)
+        pix = border_margins(camera, np.stack([u, v], axis=-1), z)
     # Angular stand-in (principal point centred, as for the XC-HR70 preset).
     tu = math.atan((camera.width / 2 - m) / camera.fx)
     tv = math.atan((camera.height / 2 - m) / camera.fy)

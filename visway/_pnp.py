@@ -137,10 +137,11 @@ def candidate_poses(model: FloatArray, pixels: FloatArray, matrix: FloatArray) -
     return [pose for pose in refined if pose is not None]
 
 
-def distinct_poses(a: FloatArray, b: FloatArray, distance: float) -> bool:
+def distinct_poses(a: FloatArray, b: FloatArray, angle_tol: float, shift_tol: float) -> bool:
+    """Whether two poses differ by more than ``angle_tol`` [rad] or ``shift_tol`` [m]."""
     angle = rotation_angle(a[:3, :3].T @ b[:3, :3])
     shift = float(np.linalg.norm(a[:3, 3] - b[:3, 3]))
-    return angle > DISTINCT_TOLERANCE or shift > DISTINCT_TOLERANCE * distance
+    return angle > angle_tol or shift > shift_tol
 
 
 def sensitivity(camera: Camera, pose: FloatArray, model: FloatArray) -> tuple[float, float, float]:

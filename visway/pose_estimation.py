@@ -226,8 +226,6 @@ def estimate_pose(
     scored.sort(key=lambda s: s[0])
     rms, best, residuals = scored[0]
     distance = float(np.linalg.norm(best[:3, 3]))
-    others = [s for s in scored[1:] if distinct_poses(best, s[1], distance)]
-    alternative = others[0][0] if others else None
     worst = int(np.argmax(residuals))
     if rms > threshold:
         raise PoseEstimationError(
@@ -251,6 +249,12 @@ def estimate_pose(
             received=condition,
             expected=f"condition number <= {CONDITION_LIMIT:g}",
         )
+    # A second solution is a distinct pose only outside the region the threshold's noise
+    # could move the estimate anyway (a partly refined copy of the best one is not).
+    angle_tol = max(DISTINCT_TOLERANCE, math.radians(rot_deg * threshold))
+    shift_tol = max(DISTINCT_TOLERANCE * distance, trans_mm * 1e-3 * threshold)
+    others = [s for s in scored[1:] if distinct_poses(best, s[1], angle_tol, shift_tol)]
+    alternative = others[0][0] if others else None
     if alternative is not None and alternative <= threshold:
         other = others[0][1]
         angle = math.degrees(rotation_angle(best[:3, :3].T @ other[:3, :3]))

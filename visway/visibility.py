@@ -30,6 +30,7 @@ from visway.target import Target
 __all__ = [
     "VisibilityChecker",
     "VisibilityReport",
+    "border_margins",
     "reference_margins",
     "reference_projection",
 ]
@@ -171,14 +172,31 @@ def reference_projection(
     return pixels, depth
 
 
+def border_margins(camera: Camera, pixels: FloatArray, depth: FloatArray) -> FloatArray:
+    """The margin definition in NumPy (the kernels' twin formula, used everywhere else).
+
+    Per view, the smallest distance [px] of any vertex to the forbidden border; ``-inf``
+    when a vertex is at depth <= ``camera.near_m``.
+
+    Args:
+        camera: The camera (image size, border, near depth).
+        pixels: (..., P, 2) vertex pixels.
+        depth: (..., P) vertex depths [m].
+
+    Returns:
+        Margins of shape (...,) [px].
+    """
+    m = camera.margin_px
+    u, v = pixels[..., 0], pixels[..., 1]
+    with np.errstate(invalid="ignore"):
+        per_vertex = np.minimum.reduce([u - m, camera.width - m - u, v - m, camera.height - m - v])
+    out: FloatArray = np.asarray(per_vertex.min(axis=-1), dtype=np.float64)
+    return np.where(np.any(depth <= camera.near_m, axis=-1), -math.inf, out)
+
+
 def reference_margins(
     robot: Robot, camera: Camera, points_in_base: FloatArray, q: FloatArray
 ) -> FloatArray:
     """Plain twin of :meth:`VisibilityChecker.margins`: per-sample margins (N,) [px]."""
     pixels, depth = reference_projection(robot, camera, points_in_base, q)
-    m = camera.margin_px
-    u, v = pixels[..., 0], pixels[..., 1]
-    per_vertex = np.minimum.reduce([u - m, camera.width - m - u, v - m, camera.height - m - v])
-    out: FloatArray = per_vertex.min(axis=1)
-    out[np.any(depth <= camera.near_m, axis=1)] = -math.inf
-    return out
+    return border_margins(camera, pixels, depth)

@@ -15,7 +15,7 @@ from visway.posechain import PoseChain
 from visway.robot import Robot
 from visway.target import Target
 from visway.trajectory import make_interpolator
-from visway.visibility import VisibilityChecker
+from visway.visibility import VisibilityChecker, border_margins
 
 __all__ = ["Task", "view_margin"]
 
@@ -28,22 +28,9 @@ def view_margin(camera: Camera, target: Target, object_in_camera: FloatArray) ->
     ``-inf`` when a vertex is not in front of the camera.
     """
     pts = target.vertices_in(object_in_camera)
-    if np.any(pts[:, 2] <= camera.near_m):
-        return -np.inf
-    pix = camera.project(pts)
-    m = camera.margin_px
-    return float(
-        np.min(
-            np.minimum.reduce(
-                [
-                    pix[:, 0] - m,
-                    camera.width - m - pix[:, 0],
-                    pix[:, 1] - m,
-                    camera.height - m - pix[:, 1],
-                ]
-            )
-        )
-    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pixels = camera.project(pts)
+    return float(border_margins(camera, pixels, pts[:, 2]))
 
 
 @dataclass(frozen=True, eq=False)
