@@ -146,3 +146,13 @@ def test_task_rejects_wrong_types(hand_task: Task) -> None:
         replace(hand_task, camera={"fx": 1000})
     with pytest.raises(InvalidInputError, match="Target"):
         replace(hand_task, target=Box.cube(0.2))
+
+
+@pytest.mark.parametrize("value", ["fast", None, True, float("inf"), -1.0])
+def test_non_numbers_in_options_are_typed(value: object) -> None:
+    with pytest.raises(InvalidInputError):
+        IbvsOptions(gain=value)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError):
+        Camera(1024, 768, value, 1000.0, 512, 384)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError):
+        WaypointOptions(snap_tolerance_rad=value)  # type: ignore[arg-type]

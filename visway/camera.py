@@ -12,26 +12,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from visway._checks import integer_at_least, positive_number
 from visway.errors import ConfigurationError, InvalidInputError
 
 __all__ = ["XC_HR70_PIXEL_PITCH_M", "Camera", "xc_hr70"]
 
 #: Sony XC-HR70 pixel pitch [m] (square pixels; estimate from the 1/3 in sensor).
 XC_HR70_PIXEL_PITCH_M = 4.65e-6
-
-
-def _positive(name: str, value: float) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(
-            f"camera {name} must be a number, got {value!r}", received=value, expected="number"
-        ) from exc
-    if not math.isfinite(out) or out <= 0:
-        raise InvalidInputError(
-            f"camera {name} must be finite and > 0, got {value!r}", received=value, expected="> 0"
-        )
-    return out
 
 
 @dataclass(frozen=True)
@@ -63,16 +50,11 @@ class Camera:
 
     def __post_init__(self) -> None:
         for name in ("width", "height"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value <= 0:
-                raise InvalidInputError(
-                    f"camera {name} must be a positive integer [px], got {value!r}",
-                    received=value,
-                    expected="positive integer",
-                )
-            object.__setattr__(self, name, int(value))
+            object.__setattr__(
+                self, name, integer_at_least(getattr(self, name), 1, f"camera {name} [px]")
+            )
         for name in ("fx", "fy", "fps", "near_m"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+            object.__setattr__(self, name, positive_number(getattr(self, name), f"camera {name}"))
         for name in ("cx", "cy"):
             value = getattr(self, name)
             try:
@@ -120,7 +102,7 @@ class Camera:
 
     def scaled_focal(self, factor: float) -> Camera:
         """The same camera with both focal lengths multiplied by ``factor`` (> 0)."""
-        factor = _positive("focal factor", factor)
+        factor = positive_number(factor, "focal factor")
         return replace(self, fx=self.fx * factor, fy=self.fy * factor)
 
     def project(self, points_in_camera: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -142,6 +124,6 @@ def xc_hr70(focal_length_mm: float = 8.0, *, fps: float = 30.0, margin_px: float
     Returns:
         The camera, principal point at the image centre.
     """
-    focal_m = _positive("focal_length_mm", focal_length_mm) * 1e-3
+    focal_m = positive_number(focal_length_mm, "focal_length_mm") * 1e-3
     f_px = focal_m / XC_HR70_PIXEL_PITCH_M
     return Camera(1024, 768, f_px, f_px, 512.0, 384.0, fps=fps, margin_px=margin_px)

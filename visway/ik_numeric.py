@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from visway._checks import integer_at_least, positive_number
 from visway._kernels import camera_poses, ik_distinct_rows, ik_dls_runs
 from visway.errors import InvalidInputError
 from visway.geometry import as_transform
@@ -116,21 +117,9 @@ class NumericIk:
 
     def __post_init__(self) -> None:
         for name in ("restarts", "max_iterations", "max_solutions", "sweep", "sweep_restarts"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise InvalidInputError(
-                    f"NumericIk.{name} must be an int >= 1, got {value!r}",
-                    received=value,
-                    expected="int >= 1",
-                )
+            integer_at_least(getattr(self, name), 1, f"NumericIk.{name}")
         for name in ("tolerance", "duplicate_tolerance", "damping", "max_step"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise InvalidInputError(
-                    f"NumericIk.{name} must be finite and > 0, got {value!r}",
-                    received=value,
-                    expected="> 0",
-                )
+            positive_number(getattr(self, name), f"NumericIk.{name}")
 
     def bind(self, chain: KinematicChain, limits: JointLimits) -> NumericIkSolver:
         """A solver for one arm: ``chain`` must end at the flange (tip = flange frame)."""

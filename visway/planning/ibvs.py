@@ -7,7 +7,6 @@ its settings, validation, the typed result and a plain NumPy/Pinocchio twin
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -15,8 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway import _kernels
+from visway._checks import integer_at_least, positive_number
 from visway.camera import Camera
-from visway.errors import InvalidInputError, TargetNotVisibleError
+from visway.errors import TargetNotVisibleError
 from visway.geometry import as_transform
 from visway.robot import Robot
 from visway.target import Target
@@ -43,15 +43,6 @@ IBVS_OUTCOMES = (
     "diverged",
     "iteration_cap",
 )
-
-
-def _positive(name: str, value: float) -> float:
-    out = float(value)
-    if not math.isfinite(out) or out <= 0:
-        raise InvalidInputError(
-            f"IBVS {name} must be finite and > 0, got {value!r}", received=value, expected="> 0"
-        )
-    return out
 
 
 @dataclass(frozen=True)
@@ -99,15 +90,9 @@ class IbvsOptions:
             "stall_ratio",
             "diverge_ratio",
         ):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+            object.__setattr__(self, name, positive_number(getattr(self, name), f"IBVS {name}"))
         for name in ("max_iterations", "stall_window"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise InvalidInputError(
-                    f"IBVS {name} must be an integer >= 1, got {value!r}",
-                    received=value,
-                    expected="integer >= 1",
-                )
+            integer_at_least(getattr(self, name), 1, f"IBVS {name}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from visway._checks import integer_at_least, positive_number
 from visway.errors import (
     InterpolationError,
     InvalidInputError,
@@ -66,20 +67,8 @@ class WaypointOptions:
                 received=self.rule,
                 expected=WAYPOINT_RULES,
             )
-        if (
-            isinstance(self.max_depth, bool)
-            or not isinstance(self.max_depth, int)
-            or (self.max_depth < 1)
-        ):
-            raise InvalidInputError(
-                f"max_depth must be an integer >= 1, got {self.max_depth!r}",
-                received=self.max_depth,
-                expected="integer >= 1",
-            )
-        if not (np.isfinite(self.snap_tolerance_rad) and self.snap_tolerance_rad > 0):
-            raise InvalidInputError(
-                "snap_tolerance_rad must be > 0", received=self.snap_tolerance_rad, expected="> 0"
-            )
+        integer_at_least(self.max_depth, 1, "max_depth")
+        positive_number(self.snap_tolerance_rad, "snap_tolerance_rad")
 
 
 def half_distance_index(path: FloatArray, start: int, end: int) -> int:

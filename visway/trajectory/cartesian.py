@@ -7,6 +7,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from visway._checks import integer_at_least
 from visway.errors import InterpolationError, InvalidInputError, ShapeError, UnreachablePoseError
 from visway.geometry import as_transform
 from visway.limits import JointLimits
@@ -96,12 +97,7 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
                 received=type(kinematics).__name__,
                 expected="CartesianKinematics",
             )
-        if isinstance(fine_steps, bool) or not isinstance(fine_steps, int) or fine_steps < 2:
-            raise InvalidInputError(
-                f"fine_steps must be an int >= 2, got {fine_steps!r}",
-                received=fine_steps,
-                expected="int >= 2",
-            )
+        integer_at_least(fine_steps, 2, "fine_steps")
         for label, value in (
             ("jump_threshold", jump_threshold),
             ("branch_tolerance", branch_tolerance),

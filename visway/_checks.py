@@ -1,0 +1,60 @@
+"""Scalar validation shared by the public value classes (private).
+
+Each check raises :class:`visway.errors.InvalidInputError` naming the value, what was received
+and what was expected; never a bare ``TypeError``/``ValueError`` from ``float()``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from visway.errors import InvalidInputError
+
+__all__ = ["integer_at_least", "positive_number"]
+
+
+def positive_number(value: Any, name: str) -> float:
+    """``value`` as a finite float > 0.
+
+    Args:
+        value: The value received.
+        name: How the message names it (e.g. ``"camera fx"``).
+
+    Returns:
+        The float.
+
+    Raises:
+        InvalidInputError: Not a number, not finite, or not > 0.
+    """
+    if isinstance(value, bool):
+        out = math.nan
+    else:
+        try:
+            out = float(value)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(
+                f"{name} must be a number, got {value!r}", received=value, expected="number"
+            ) from exc
+    if not math.isfinite(out) or out <= 0:
+        raise InvalidInputError(
+            f"{name} must be finite and > 0, got {value!r}", received=value, expected="> 0"
+        )
+    return out
+
+
+def integer_at_least(value: Any, minimum: int, name: str) -> int:
+    """``value`` as an int >= ``minimum`` (booleans refused).
+
+    Raises:
+        InvalidInputError: Not an integer, or below ``minimum``.
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise InvalidInputError(
+            f"{name} must be an integer >= {minimum}, got {value!r}",
+            received=value,
+            expected=f"integer >= {minimum}",
+        )
+    return int(value)
