@@ -19,16 +19,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from conftest import look_at  # noqa: E402
+from conftest import random_task  # noqa: E402
 
-from visway.camera import xc_hr70  # noqa: E402
 from visway.errors import VisWayError  # noqa: E402
-from visway.geometry import inverse  # noqa: E402
 from visway.planning.planner import plan  # noqa: E402
-from visway.planning.task import Task  # noqa: E402
 from visway.planning.verify import verify_motion  # noqa: E402
 from visway.robot import Robot  # noqa: E402
-from visway.target import Box, Target  # noqa: E402
 from visway.trajectory import make_interpolator  # noqa: E402
 
 ROBOT = Robot.a465()
@@ -40,40 +36,6 @@ INTERPOLATIONS = [
     "joint_sequential",
     "cartesian_linear",
 ]
-
-
-def random_task(rng: np.random.Generator) -> Task:
-    """Same distribution as tests/test_properties.py, drawn with numpy."""
-    q0 = np.radians(
-        [
-            rng.uniform(-60, 60),
-            rng.uniform(0, 50),
-            rng.uniform(30, 100),
-            rng.uniform(-60, 60),
-            rng.uniform(40, 100),
-            rng.uniform(-90, 90),
-        ]
-    )
-    delta = np.radians(np.concatenate([rng.uniform(-70, 70, 3), np.zeros(3)]))
-    q_goal = np.clip(q0 + delta, ROBOT.limits.lower, ROBOT.limits.upper)
-    camera0 = ROBOT.camera_pose(q0)
-    object_in_base = np.eye(4)
-    object_in_base[:3, 3] = camera0[:3, 3] + camera0[:3, 2] * rng.uniform(0.4, 0.7)
-    desired_camera = look_at(
-        ROBOT.camera_pose(q_goal)[:3, 3], object_in_base[:3, 3], rng.uniform(-90, 90)
-    )
-    size = rng.uniform(0.05, 0.25)
-    target = Target((Box(np.array([size, size * rng.uniform(0.5, 1.5), size])),))
-    return Task(
-        ROBOT,
-        xc_hr70(rng.uniform(3.5, 8.0)),
-        target,
-        q0,
-        inverse(camera0) @ object_in_base,
-        inverse(desired_camera) @ object_in_base,
-        str(rng.choice(INTERPOLATIONS)),
-        "random",
-    )
 
 
 def main() -> None:
@@ -90,7 +52,7 @@ def main() -> None:
     start = time.perf_counter()
     for i in range(args.count):
         try:
-            task = random_task(rng)
+            task = random_task(rng, ROBOT, INTERPOLATIONS)
         except VisWayError as exc:
             counts[f"task rejected at construction: {type(exc).__name__}"] += 1
             continue

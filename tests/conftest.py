@@ -9,7 +9,7 @@ from visway.camera import xc_hr70
 from visway.geometry import inverse
 from visway.planning.task import Task
 from visway.robot import Robot
-from visway.target import Target
+from visway.target import Box, Target
 
 
 def look_at(camera_position, target, roll_deg: float = 0.0, up=(0.0, 0.0, 1.0)) -> np.ndarray:
@@ -51,6 +51,46 @@ def make_task(
     desired = inverse(desired_camera) @ object_in_base
     return Task(
         robot, xc_hr70(focal_mm), Target.cube(0.2), q0, initial, desired, interpolation, "hand"
+    )
+
+
+def random_task(rng: np.random.Generator, robot: Robot, interpolations) -> Task:  # type: ignore[no-untyped-def]
+    """A random reachable task (tests/test_properties.py and scripts/random_tasks.py).
+
+    Random start joints; the goal camera stands where a random joint offset of the first
+    three joints puts it, aimed at the object (on the initial optical axis, 0.4-0.7 m away)
+    with a random roll; a random box (5-25 cm); a 3.5-8 mm lens; an interpolation drawn
+    from ``interpolations``.
+    """
+    q0 = np.radians(
+        [
+            rng.uniform(-60, 60),
+            rng.uniform(0, 50),
+            rng.uniform(30, 100),
+            rng.uniform(-60, 60),
+            rng.uniform(40, 100),
+            rng.uniform(-90, 90),
+        ]
+    )
+    delta = np.radians(np.concatenate([rng.uniform(-70, 70, 3), np.zeros(3)]))
+    q_goal = np.clip(q0 + delta, robot.limits.lower, robot.limits.upper)
+    camera0 = robot.camera_pose(q0)
+    object_in_base = np.eye(4)
+    object_in_base[:3, 3] = camera0[:3, 3] + camera0[:3, 2] * rng.uniform(0.4, 0.7)
+    desired_camera = look_at(
+        robot.camera_pose(q_goal)[:3, 3], object_in_base[:3, 3], rng.uniform(-90, 90)
+    )
+    size = rng.uniform(0.05, 0.25)
+    target = Target((Box(np.array([size, size * rng.uniform(0.5, 1.5), size])),))
+    return Task(
+        robot,
+        xc_hr70(rng.uniform(3.5, 8.0)),
+        target,
+        q0,
+        inverse(camera0) @ object_in_base,
+        inverse(desired_camera) @ object_in_base,
+        str(rng.choice(list(interpolations))),
+        "random",
     )
 
 

@@ -3,64 +3,29 @@
 from __future__ import annotations
 
 import numpy as np
-from conftest import look_at
+from conftest import random_task
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from visway.camera import xc_hr70
 from visway.errors import VisWayError
-from visway.geometry import inverse
 from visway.planning.planner import PlannerOptions, plan
-from visway.planning.task import Task
 from visway.planning.verify import verify_motion
 from visway.robot import Robot
-from visway.target import Box, Target
 from visway.trajectory import INTERPOLATION_NAMES, make_interpolator
 
 ROBOT = Robot.a465()
 OUTCOMES: dict[str, int] = {}
 
 
-@st.composite
-def tasks(draw: st.DrawFn) -> Task:
-    """A random reachable task: the goal camera stands where a random joint vector puts it,
-    aimed at the object (which lies on the initial optical axis) with a random roll."""
-    q0 = np.radians(
-        [
-            draw(st.floats(-60, 60)),
-            draw(st.floats(0, 50)),
-            draw(st.floats(30, 100)),
-            draw(st.floats(-60, 60)),
-            draw(st.floats(40, 100)),
-            draw(st.floats(-90, 90)),
-        ]
-    )
-    delta = np.radians([draw(st.floats(-70, 70)) for _ in range(3)] + [0.0, 0.0, 0.0])
-    q_goal = np.clip(q0 + delta, ROBOT.limits.lower, ROBOT.limits.upper)
-    camera0 = ROBOT.camera_pose(q0)
-    object_in_base = np.eye(4)
-    object_in_base[:3, 3] = camera0[:3, 3] + camera0[:3, 2] * draw(st.floats(0.4, 0.7))
-    goal_position = ROBOT.camera_pose(q_goal)[:3, 3]
-    desired_camera = look_at(goal_position, object_in_base[:3, 3], draw(st.floats(-90, 90)))
-    size = draw(st.floats(0.05, 0.25))
-    target = Target((Box(np.array([size, size * draw(st.floats(0.5, 1.5)), size])),))
-    return Task(
-        ROBOT,
-        xc_hr70(draw(st.floats(3.5, 8.0))),
-        target,
-        q0,
-        inverse(camera0) @ object_in_base,
-        inverse(desired_camera) @ object_in_base,
-        draw(st.sampled_from(["joint_linear", "joint_linear", "lspb", "quintic", "hermite"])),
-        "random",
-    )
+TEST_INTERPOLATIONS = ("joint_linear", "joint_linear", "lspb", "quintic", "hermite")
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_tasks_plan_verified_or_fail_typed(data: st.DataObject) -> None:
     try:
-        task = data.draw(tasks())
+        seed = data.draw(st.integers(0, 2**32 - 1), label="seed")
+        task = random_task(np.random.default_rng(seed), ROBOT, TEST_INTERPOLATIONS)
         result = plan(task, PlannerOptions())
     except VisWayError as exc:
         key = type(exc).__name__ + ":" + str(getattr(exc, "reason", ""))
