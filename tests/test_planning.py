@@ -86,7 +86,6 @@ def test_ibvs_outcomes_are_detected(hand_task: Task) -> None:
         hand_task.q_initial,
     )
     assert run_ibvs(*args, IbvsOptions(max_iterations=50)).outcome == "iteration_cap"
-    tight = replace(hand_task.robot.limits)
     robot = hand_task.robot
     from visway.limits import JointLimits
 
@@ -99,9 +98,14 @@ def test_ibvs_outcomes_are_detected(hand_task: Task) -> None:
     narrow_robot = type(robot)(
         robot.model, robot.flange_frame, robot.camera_in_flange, limits=narrow
     )
-    outcome = run_ibvs(narrow_robot, *args[1:]).outcome
-    assert outcome == "joint_limit"
-    assert tight is not None
+    stopped = run_ibvs(narrow_robot, *args[1:])
+    assert stopped.outcome == "joint_limit"
+    assert narrow_robot.limits.violations(stopped.path[-1])  # stopped where it left them
+    stalled = run_ibvs(*args, IbvsOptions(stall_window=5, stall_ratio=1e-9))
+    assert (stalled.outcome, stalled.iterations) == ("local_minimum", 5)
+    assert run_ibvs(*args, IbvsOptions(diverge_ratio=1e-6)).outcome == "diverged"
+    wide_border = replace(hand_task.camera, margin_px=380.0)
+    assert run_ibvs(args[0], wide_border, *args[2:]).outcome == "target_lost"
 
 
 def test_half_distance_index_is_eq_13() -> None:

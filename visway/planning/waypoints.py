@@ -140,24 +140,23 @@ def _nearest_goal(
     )
 
 
-def _segment_failures(traj: Trajectory, report: VisibilityReport) -> list[int]:
-    """Indices j of segments (waypoint j -> j + 1) with a sample that loses the target."""
-    bad = np.flatnonzero(~(report.margins_px >= 0))
+def _segments_with(traj: Trajectory, bad_samples: NDArray[np.bool_]) -> list[int]:
+    """Indices j of the segments (waypoint j -> j + 1) holding a flagged sample (N,)."""
     idx = traj.waypoint_indices
-    segments = set()
-    for s in bad:
-        j = int(np.searchsorted(idx, s, side="right")) - 1
-        segments.add(min(max(j, 0), len(idx) - 2))
-    return sorted(segments)
+    segments = np.searchsorted(idx, np.flatnonzero(bad_samples), side="right") - 1
+    return sorted({int(j) for j in np.clip(segments, 0, len(idx) - 2)})
+
+
+def _segment_failures(traj: Trajectory, report: VisibilityReport) -> list[int]:
+    """Segments with a sample that loses the target."""
+    return _segments_with(traj, ~(report.margins_px >= 0))
 
 
 def _segments_out_of_limits(traj: Trajectory, robot: Robot) -> list[int]:
-    """Indices of segments with a sample outside the joint position limits."""
+    """Segments with a sample outside the joint position limits."""
     lim = robot.limits
-    bad = np.flatnonzero(np.any((traj.q < lim.lower - 1e-9) | (traj.q > lim.upper + 1e-9), 1))
-    idx = traj.waypoint_indices
-    return sorted(
-        {min(max(int(np.searchsorted(idx, s, side="right")) - 1, 0), len(idx) - 2) for s in bad}
+    return _segments_with(
+        traj, np.any((traj.q < lim.lower - 1e-9) | (traj.q > lim.upper + 1e-9), axis=1)
     )
 
 
