@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -135,15 +136,27 @@ def test_dls_damping_is_zero_away_from_singularities_and_bounded_at_them() -> No
     assert np.linalg.norm(damped, 2) <= 1.0 / (2 * 0.1) + 1e-9  # max of s/(s^2+mu^2)
 
 
-def test_ibvs_kernel_step_matches_reference_step() -> None:
+@pytest.mark.parametrize(
+    ("q0_deg", "epsilon", "damping_max"),
+    [
+        ([0, 30, 60, 0, 90, 0], 0.05, 0.05),  # away from singularities: no damping
+        ([0, 30, 60, 0, 1, 0], 0.05, 0.05),  # q5 = 1 deg: damped (s_min < epsilon)
+        ([0, 30, 60, 0, 90, 0], 5.0, 0.3),  # damping forced on everywhere
+    ],
+)
+def test_ibvs_kernel_step_matches_reference_step(
+    q0_deg: list[float], epsilon: float, damping_max: float
+) -> None:
     camera = xc_hr70(6.0)
-    q0 = np.radians([0, 30, 60, 0, 90, 0])
+    q0 = np.radians(q0_deg)
     checker = _checker(q0, camera)
     desired = transform_from(rpy_deg(15, -10, 30), [0.0, 0.0, 0.7])
     target_xy = (
         checker.target.vertices_in(desired)[:, :2] / checker.target.vertices_in(desired)[:, 2:3]
     )
-    opts = IbvsOptions(max_iterations=1)
+    opts = IbvsOptions(max_iterations=1, epsilon=epsilon, damping_max=damping_max)
+    _, s_min = dls_inverse(ROBOT.camera_jacobian(q0), 1.0, 1.0)
+    assert (s_min < epsilon) == (q0_deg[4] == 1 or epsilon > 1)  # the damped branch is hit
     chain = ROBOT.chain
     cam_des = ROBOT.camera_pose(q0)
     path, *_ = _kernels.ibvs_run(
