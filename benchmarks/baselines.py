@@ -18,12 +18,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from visway.camera import Camera
+from visway.kinematics.robot import Robot
 from visway.planning.ibvs import IbvsOptions, desired_normalised_points, ibvs_reference_step
 from visway.planning.task import Task
 from visway.planning.waypoints import half_distance_index
-from visway.robot import Robot
 from visway.trajectory import make_interpolator
+from visway.vision.camera import Camera
 
 
 # ----------------------------------------------------------------------------- 1. naive
@@ -148,10 +148,10 @@ def peer_available() -> str | None:
 
 @cache
 def peer_robot() -> Any:
-    """The A465 as a ``DHRobot`` from :data:`visway.dh.A465_DH`."""
+    """The A465 as a ``DHRobot`` from :data:`visway.kinematics.dh.A465_DH`."""
     from roboticstoolbox import DHRobot, RevoluteDH
 
-    from visway.dh import A465_DH
+    from visway.kinematics.dh import A465_DH
 
     return DHRobot(
         [RevoluteDH(a=r.a, alpha=r.alpha, d=r.d, offset=r.offset) for r in A465_DH], name="A465"

@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
-from visway.camera import xc_hr70
 from visway.geometry import inverse
 from visway.io.scenario import load_scenario
+from visway.kinematics.robot import Robot
 from visway.planning.task import Task
-from visway.robot import Robot
-from visway.target import Box, Target
+from visway.vision.camera import xc_hr70
+from visway.vision.target import Box, Target
 
 ROOT = Path(__file__).resolve().parent.parent
 SIDE_VIEW = ROOT / "examples" / "side_view.toml"

@@ -1,10 +1,10 @@
 """Frozen copy of visway._kernels before the issue-5 speed work (for before/after figures).
 Compiled without the on-disk cache (it is imported under two module names).
 
-The chain arguments are those of :class:`visway.robot.KinematicChain`:
+The chain arguments are those of :class:`visway.kinematics.robot.KinematicChain`:
 ``placements`` (n, 4, 4), ``axes`` (n, 3), ``joint_types`` (n,) int64 (0 revolute,
 1 prismatic) and ``tip`` (4, 4), the camera in the last joint frame. Every kernel here
-has a plain NumPy/Pinocchio twin in :mod:`visway.visibility` and a test that they agree.
+has a plain NumPy/Pinocchio twin in :mod:`visway.vision.visibility` and a test that they agree.
 """
 
 from __future__ import annotations

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from benchmarks.conftest import tag
-from visway.ik_a465 import a465_ik
-from visway.robot import Robot
+from visway.kinematics.ik_a465 import a465_ik
+from visway.kinematics.robot import Robot
 from visway.trajectory import CartesianLinearInterpolator
 
 pytest.importorskip("example_robot_data")

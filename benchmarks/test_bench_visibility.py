@@ -10,7 +10,7 @@ from benchmarks.baselines import naive_margins
 from benchmarks.common import _orbit_task, boxes_target, samples
 from benchmarks.conftest import tag
 from visway import _kernels
-from visway.robot import Robot
+from visway.kinematics.robot import Robot
 
 
 def _args(checker, q):

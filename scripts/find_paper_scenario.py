@@ -54,17 +54,17 @@ import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from visway.camera import Camera, xc_hr70
+from visway.cli.report import candidate_table
 from visway.errors import NoVisiblePlanError, VisWayError
 from visway.geometry import inverse, rpy_deg, transform_from
 from visway.io.scenario import load_scenario
+from visway.kinematics.robot import Robot
 from visway.planning.planner import PlannerOptions, plan
+from visway.planning.posechain import desired_flange_pose
 from visway.planning.task import view_margin as task_view_margin
-from visway.posechain import desired_flange_pose
-from visway.report import candidate_table
-from visway.robot import Robot
-from visway.target import Target
-from visway.visibility import VisibilityChecker, border_margins
+from visway.vision.camera import Camera, xc_hr70
+from visway.vision.target import Target
+from visway.vision.visibility import VisibilityChecker, border_margins
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO / "visway" / "data"
@@ -262,7 +262,7 @@ def path_margins(points_in_camera: np.ndarray, camera: Camera) -> np.ndarray:
     """Per-sample margins (...,) [px] with a smooth stand-in where the target is lost.
 
     ``points_in_camera`` is (..., P, 3). Where every vertex is inside the image minus the
-    border this is the exact pixel margin of :mod:`visway.visibility`; elsewhere it is the
+    border this is the exact pixel margin of :mod:`visway.vision.visibility`; elsewhere it is the
     larger of the pixel margin and an angular margin ``f * (theta_max - |theta|)`` (which is
     finite, and never more negative than the pixel margin, also for vertices behind the
     camera). Both have the same sign, so ``>= 0`` is exactly the library's visibility test

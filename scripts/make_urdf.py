@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from visway.dh import A465_DH
+from visway.kinematics.dh import A465_DH
 
 LIMITS_DEG = [175.0, 90.0, 110.0, 180.0, 105.0, 180.0]
 SPEED_DEG = [180.0, 180.0, 180.0, 171.0, 173.0, 171.0]

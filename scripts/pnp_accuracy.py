@@ -30,7 +30,7 @@ from visway.io.image_points import (
     write_point_file,
 )
 from visway.io.scenario import load_scenario
-from visway.pose_estimation import PoseEstimationError, estimate_pose
+from visway.vision.pose_estimation import PoseEstimationError, estimate_pose
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "examples" / "side_view.toml"

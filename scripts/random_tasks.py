@@ -22,9 +22,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 from conftest import random_task  # noqa: E402
 
 from visway.errors import VisWayError  # noqa: E402
+from visway.kinematics.robot import Robot  # noqa: E402
 from visway.planning.planner import plan  # noqa: E402
 from visway.planning.verify import verify_motion  # noqa: E402
-from visway.robot import Robot  # noqa: E402
 from visway.trajectory import make_interpolator  # noqa: E402
 
 ROBOT = Robot.a465()

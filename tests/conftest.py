@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from visway.camera import xc_hr70
 from visway.geometry import inverse
+from visway.kinematics.robot import Robot
 from visway.planning.task import Task
-from visway.robot import Robot
-from visway.target import Box, Target
+from visway.vision.camera import xc_hr70
+from visway.vision.target import Box, Target
 
 
 def look_at(camera_position, target, roll_deg: float = 0.0, up=(0.0, 0.0, 1.0)) -> np.ndarray:

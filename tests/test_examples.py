@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from visway.cli import main
+from visway.cli.main import main
 
 EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))
 

@@ -7,12 +7,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from visway.dh import A465_DH, dh_forward
 from visway.errors import NoVisiblePlanError
 from visway.io.scenario import load_scenario
+from visway.kinematics.dh import A465_DH, dh_forward
 from visway.planning.ibvs import IbvsOptions, desired_normalised_points, run_ibvs
-from visway.planning.plan import Plan
 from visway.planning.planner import plan
+from visway.planning.results import Plan
 from visway.planning.task import Task
 from visway.trajectory import INTERPOLATION_NAMES
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from visway.cli import main
+from visway.cli.main import main
 from visway.errors import PlanFileError, ScenarioError
 from visway.io.plan_file import PLAN_FORMAT, load_plan_file, write_plan
 from visway.io.scenario import load_scenario, parse_scenario

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from visway.cli import main
+from visway.cli.main import main
 from visway.errors import PlanFileError, VisWayError
 from visway.io.plan_file import load_plan_file, write_plan
 from visway.io.scenario import load_scenario, parse_scenario

@@ -16,7 +16,6 @@ from visway._kernels import (
     a465_ik_kernel,
     transform_is_clean,
 )
-from visway.dh import A465_DH, dh_forward, dh_link_transform
 from visway.errors import (
     InvalidInputError,
     InvalidRotationError,
@@ -24,7 +23,8 @@ from visway.errors import (
     UnreachablePoseError,
 )
 from visway.geometry import as_transform
-from visway.ik_a465 import (
+from visway.kinematics.dh import A465_DH, dh_forward, dh_link_transform
+from visway.kinematics.ik_a465 import (
     _KERNEL_PARAMS,
     A465_IK_TOLERANCE,
     A465_REACH,

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from visway import _kernels
-from visway.robot import Robot
+from visway.kinematics.robot import Robot
 
 ROBOT = Robot.a465()
 vectors = st.lists(st.floats(-3.2, 3.2), min_size=3, max_size=3)

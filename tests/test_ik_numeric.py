@@ -7,9 +7,9 @@ import pinocchio as pin
 import pytest
 
 from visway.errors import InvalidInputError, UnreachablePoseError
-from visway.ik_a465 import a465_ik
-from visway.ik_numeric import NumericIk, NumericIkSolver, halton
-from visway.robot import Robot
+from visway.kinematics.ik_a465 import a465_ik
+from visway.kinematics.ik_numeric import NumericIk, NumericIkSolver, halton
+from visway.kinematics.robot import Robot
 from visway.trajectory import CartesianLinearInterpolator, make_interpolator
 
 pytest.importorskip("example_robot_data")

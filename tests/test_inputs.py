@@ -24,11 +24,11 @@ from visway import (
     xc_hr70,
 )
 from visway.geometry import as_transform
+from visway.kinematics.robot import Robot
 from visway.planning.ibvs import IbvsOptions
 from visway.planning.planner import PlannerOptions
 from visway.planning.task import Task
 from visway.planning.waypoints import WaypointOptions
-from visway.robot import Robot
 
 
 def test_error_root_and_payload() -> None:

@@ -87,7 +87,7 @@ def test_ibvs_outcomes_are_detected(hand_task: Task) -> None:
     )
     assert run_ibvs(*args, IbvsOptions(max_iterations=50)).outcome == "iteration_cap"
     robot = hand_task.robot
-    from visway.limits import JointLimits
+    from visway.kinematics.limits import JointLimits
 
     narrow = JointLimits(
         robot.limits.lower,

@@ -14,7 +14,6 @@ from conftest import look_at, make_task
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from visway.camera import Camera, xc_hr70
 from visway.errors import InvalidInputError, ShapeError
 from visway.geometry import inverse, rotation_angle, rpy_deg, transform_from
 from visway.io.image_points import (
@@ -34,7 +33,8 @@ from visway.io.image_points import (
 from visway.io.scenario import load_scenario, parse_scenario
 from visway.planning.planner import plan
 from visway.planning.task import Task
-from visway.pose_estimation import (
+from visway.vision.camera import Camera, xc_hr70
+from visway.vision.pose_estimation import (
     METHOD,
     PoseEstimationError,
     ViewEstimates,

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from conftest import make_plan_file
 
-from visway.cli import main
+from visway.cli.main import main
 from visway.errors import InvalidInputError, PlanFileError
 from visway.io.plan_file import load_plan_file
 from visway.preview import (
@@ -28,7 +28,7 @@ from visway.preview import (
     static_preview,
     write_static_preview,
 )
-from visway.visibility import VisibilityChecker
+from visway.vision.visibility import VisibilityChecker
 
 # --------------------------------------------------------------------------- helpers
 
@@ -242,7 +242,7 @@ def test_cli_rejects_a_plan_whose_urdf_is_missing(plan_path: Path, tmp_path: Pat
     with pytest.raises(PlanFileError, match="URDF"):
         static_preview(bad)
     proc = subprocess.run(
-        [sys.executable, "-m", "visway.cli", "preview", str(bad), "--no-browser"],
+        [sys.executable, "-m", "visway.cli.main", "preview", str(bad), "--no-browser"],
         capture_output=True,
         text=True,
         timeout=60,

@@ -8,9 +8,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from visway.errors import VisWayError
+from visway.kinematics.robot import Robot
 from visway.planning.planner import PlannerOptions, plan
 from visway.planning.verify import verify_motion
-from visway.robot import Robot
 from visway.trajectory import INTERPOLATION_NAMES, make_interpolator
 
 ROBOT = Robot.a465()

@@ -6,18 +6,18 @@ import numpy as np
 import pytest
 from conftest import look_at
 
-from visway.camera import xc_hr70
 from visway.errors import VisWayError
 from visway.geometry import inverse
 from visway.planning.planner import plan
 from visway.planning.task import Task
-from visway.target import Target
+from visway.vision.camera import xc_hr70
+from visway.vision.target import Target
 
 pytest.importorskip("example_robot_data")
 
 
 def test_panda_waypoint_plan_snaps_to_an_exact_goal() -> None:
-    from visway.robot import Robot
+    from visway.kinematics.robot import Robot
 
     robot = Robot.from_name("panda")
     rng = np.random.default_rng(3)

@@ -12,8 +12,7 @@ from visway import _kernels
 from visway.errors import RobotModelError, ScenarioError
 from visway.geometry import rpy_deg, transform_from
 from visway.io.scenario import parse_scenario
-from visway.robot import Robot
-from visway.robots import (
+from visway.kinematics.models import (
     CONTINUOUS_LIMITS,
     KNOWN_ROBOTS,
     ROBOT_NAMES,
@@ -22,6 +21,7 @@ from visway.robots import (
     read_urdf,
     robot_urdf,
 )
+from visway.kinematics.robot import Robot
 
 pytest.importorskip("example_robot_data")
 

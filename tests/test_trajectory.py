@@ -19,7 +19,7 @@ from visway.errors import (
     VisWayError,
 )
 from visway.geometry import rotation_angle, slerp_rotation
-from visway.limits import JointLimits
+from visway.kinematics.limits import JointLimits
 from visway.trajectory import (
     INTERPOLATION_NAMES,
     CartesianKinematics,

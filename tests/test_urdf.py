@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from visway.dh import A465_DH, dh_forward
-from visway.robot import A465_URDF, Robot
+from visway.kinematics.dh import A465_DH, dh_forward
+from visway.kinematics.robot import A465_URDF, Robot
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,6 +1,5 @@
 """visway: sparse waypoints that keep the target in view of an eye-in-hand camera."""
 
-from visway.camera import Camera, xc_hr70
 from visway.errors import (
     ConfigurationError,
     InterpolationError,
@@ -16,9 +15,10 @@ from visway.errors import (
     UnreachablePoseError,
     VisWayError,
 )
-from visway.limits import JointLimits
-from visway.robot import Robot
-from visway.target import Box, Target
+from visway.kinematics.limits import JointLimits
+from visway.kinematics.robot import Robot
+from visway.vision.camera import Camera, xc_hr70
+from visway.vision.target import Box, Target
 
 __version__ = "0.1.0"
 

@@ -1,9 +1,9 @@
 """Numba kernels (private). Arrays and scalars in, arrays out; no Pinocchio objects.
 
-The chain arguments are those of :class:`visway.robot.KinematicChain`:
+The chain arguments are those of :class:`visway.kinematics.robot.KinematicChain`:
 ``placements`` (n, 4, 4), ``axes`` (n, 3), ``joint_types`` (n,) int64 (0 revolute,
 1 prismatic) and ``tip`` (4, 4), the camera in the last joint frame. Every kernel here
-has a plain NumPy/Pinocchio twin in :mod:`visway.visibility` and a test that they agree.
+has a plain NumPy/Pinocchio twin in :mod:`visway.vision.visibility` and a test that they agree.
 """
 
 from __future__ import annotations
@@ -710,10 +710,10 @@ def ibvs_run(
 
 
 # ----------------------------------------------------------------------------- A465 closed-form IK
-# Twin of :func:`visway.ik_a465.a465_ik_reference` (pure Python ``math``): same algorithm, branch
+# Twin of :func:`visway.kinematics.ik_a465.a465_ik_reference` (pure Python ``math``): same algorithm, branch
 # order, tolerances, singular handling and FK check of every candidate. The scalar ``np.*`` calls
 # lower to the same libm functions as ``math.*`` (``hypot`` is libm's here, CPython has its own:
-# they can differ by 1 ulp). ``params`` is ``_KERNEL_PARAMS`` of :mod:`visway.ik_a465`; the DH
+# they can differ by 1 ulp). ``params`` is ``_KERNEL_PARAMS`` of :mod:`visway.kinematics.ik_a465`; the DH
 # constants come in as data, not globals, so the on-disk cache never holds a stale table.
 A465_IK_NO_CANDIDATE = 0
 A465_IK_UNREACHABLE = -1
@@ -911,7 +911,7 @@ def transform_is_clean(pose, ortho):
 
 
 # --------------------------------------------------------------------------- numeric IK
-# Multi-start damped least squares on the flange chain, for visway.ik_numeric (its module
+# Multi-start damped least squares on the flange chain, for visway.kinematics.ik_numeric (its module
 # text describes the method); checked against the A465 closed form in the tests.
 
 

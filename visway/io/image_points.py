@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from visway.camera import Camera
 from visway.errors import InvalidInputError
-from visway.pose_estimation import (
+from visway.vision.camera import Camera
+from visway.vision.pose_estimation import (
     DEFAULT_MAX_REPROJECTION_PX,
     ViewEstimates,
     task_views_from_images,
@@ -348,7 +348,7 @@ def load_task_views(
 
     Returns:
         ``(object_in_camera_initial, object_in_camera_desired, report)`` as from
-        :func:`visway.pose_estimation.task_views_from_images`.
+        :func:`visway.vision.pose_estimation.task_views_from_images`.
 
     Raises:
         PointFileError: A file is missing, malformed or does not match the model.

@@ -14,11 +14,11 @@ from numpy.typing import NDArray
 
 from visway.errors import PlanFileError, RobotModelError
 from visway.io.plan_reader import PLAN_FORMAT, ROBOT_SOURCES, PlanDocument, load_plan_file
-from visway.planning.plan import Plan
+from visway.kinematics.models import KNOWN_ROBOTS, robot_urdf
+from visway.kinematics.robot import A465_URDF, Robot
+from visway.planning.results import Plan
 from visway.planning.task import Task
-from visway.pose_estimation import ViewEstimates
-from visway.robot import A465_URDF, Robot
-from visway.robots import KNOWN_ROBOTS, robot_urdf
+from visway.vision.pose_estimation import ViewEstimates
 
 __all__ = [
     "PLAN_FORMAT",

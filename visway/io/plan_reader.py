@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from visway.camera import Camera
 from visway.errors import PlanFileError, VisWayError
-from visway.robot import Robot
-from visway.target import Box, Target
+from visway.kinematics.robot import Robot
 from visway.trajectory import INTERPOLATION_NAMES
+from visway.vision.camera import Camera
+from visway.vision.target import Box, Target
 
 __all__ = ["KNOWN_KEYS", "PLAN_FORMAT", "ROBOT_SOURCES", "PlanDocument", "load_plan_file"]
 

@@ -36,14 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from visway.camera import Camera, xc_hr70
 from visway.errors import ScenarioError, VisWayError
 from visway.io._fields import Fields
 from visway.io.image_points import load_task_views
-from visway.planning.task import Task
-from visway.pose_estimation import DEFAULT_MAX_REPROJECTION_PX, ViewEstimates
-from visway.robot import A465_URDF, Robot
-from visway.robots import (
+from visway.kinematics.models import (
     KNOWN_ROBOTS,
     ROBOT_NAMES,
     arm_model,
@@ -51,8 +47,12 @@ from visway.robots import (
     read_urdf,
     robot_urdf,
 )
-from visway.target import Box, Target
+from visway.kinematics.robot import A465_URDF, Robot
+from visway.planning.task import Task
 from visway.trajectory import INTERPOLATION_NAMES
+from visway.vision.camera import Camera, xc_hr70
+from visway.vision.pose_estimation import DEFAULT_MAX_REPROJECTION_PX, ViewEstimates
+from visway.vision.target import Box, Target
 
 __all__ = ["BUILTIN_SCENARIOS", "Scenario", "builtin_scenario", "load_scenario", "parse_scenario"]
 

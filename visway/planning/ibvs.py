@@ -15,11 +15,11 @@ from numpy.typing import NDArray
 
 from visway import _kernels
 from visway._checks import integer_at_least, positive_number
-from visway.camera import Camera
 from visway.errors import TargetNotVisibleError
 from visway.geometry import as_transform
-from visway.robot import Robot
-from visway.target import Target
+from visway.kinematics.robot import Robot
+from visway.vision.camera import Camera
+from visway.vision.target import Target
 
 __all__ = [
     "IBVS_OUTCOMES",

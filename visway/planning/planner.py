@@ -7,13 +7,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from visway.errors import InvalidInputError, NoVisiblePlanError
-from visway.planning.plan import Candidate, Plan, Verification
+from visway.planning.results import Candidate, Plan, Verification
 from visway.planning.selection import evaluate_candidates
 from visway.planning.task import Task
 from visway.planning.verify import verify_motion
 from visway.planning.waypoints import WaypointOptions, plan_with_waypoints
 from visway.trajectory import Interpolator, make_interpolator
-from visway.visibility import VisibilityChecker
+from visway.vision.visibility import VisibilityChecker
 
 __all__ = ["PlannerOptions", "plan"]
 

@@ -6,10 +6,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway.errors import InterpolationError
-from visway.limits import JointLimits
-from visway.planning.plan import Candidate
+from visway.kinematics.limits import JointLimits
+from visway.planning.results import Candidate
 from visway.trajectory import Interpolator, Trajectory
-from visway.visibility import VisibilityChecker
+from visway.vision.visibility import VisibilityChecker
 
 __all__ = ["evaluate_candidates", "joint_distance", "simulate_segment"]
 

@@ -8,14 +8,14 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from visway.camera import Camera
 from visway.errors import InvalidInputError, TargetNotVisibleError
 from visway.geometry import as_transform
-from visway.posechain import PoseChain
-from visway.robot import Robot
-from visway.target import Target
+from visway.kinematics.robot import Robot
+from visway.planning.posechain import PoseChain
 from visway.trajectory import make_interpolator
-from visway.visibility import VisibilityChecker, border_margins
+from visway.vision.camera import Camera
+from visway.vision.target import Target
+from visway.vision.visibility import VisibilityChecker, border_margins
 
 __all__ = ["Task", "view_margin"]
 

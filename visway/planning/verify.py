@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from visway.camera import Camera
 from visway.errors import InvalidInputError
-from visway.planning.plan import Verification
-from visway.robot import Robot
+from visway.kinematics.robot import Robot
+from visway.planning.results import Verification
 from visway.trajectory import Interpolator
-from visway.visibility import reference_margins
+from visway.vision.camera import Camera
+from visway.vision.visibility import reference_margins
 
 __all__ = ["verify_motion"]
 
@@ -30,7 +30,7 @@ def verify_motion(
 ) -> Verification:
     """Re-sample the motion through ``waypoints`` at ``factor`` x the frame rate and check it.
 
-    Uses :func:`visway.visibility.reference_margins` (Pinocchio FK per sample, NumPy
+    Uses :func:`visway.vision.visibility.reference_margins` (Pinocchio FK per sample, NumPy
     projection), not the Numba kernel.
 
     Args:

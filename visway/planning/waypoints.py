@@ -20,13 +20,13 @@ from visway.errors import (
     NoVisiblePlanError,
     VisWayError,
 )
+from visway.kinematics.robot import Robot
 from visway.planning.ibvs import IbvsOptions, IbvsResult, desired_normalised_points, run_ibvs
-from visway.planning.plan import Candidate, IbvsSummary, Plan
+from visway.planning.results import Candidate, IbvsSummary, Plan
 from visway.planning.task import Task
 from visway.planning.verify import verify_motion
-from visway.robot import Robot
 from visway.trajectory import Interpolator, Trajectory
-from visway.visibility import VisibilityChecker, VisibilityReport
+from visway.vision.visibility import VisibilityChecker, VisibilityReport
 
 __all__ = [
     "WAYPOINT_RULES",

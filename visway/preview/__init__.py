@@ -32,17 +32,17 @@ from types import FrameType
 
 import numpy as np
 
-from visway.figures import (
+from visway.io.plan_file import PlanDocument, load_plan_file
+from visway.preview._live import LivePreview, PreviewServerError
+from visway.preview._scene import TARGET_COLOR, PreviewScene, build_scene, candidate_labels
+from visway.preview._windows import RecordingWindow, import_meshcat, static_page
+from visway.preview.figures import (
     save_candidate_summary,
     save_image_trajectories,
     save_joint_trajectories,
     verdict_colors,
 )
-from visway.io.plan_file import PlanDocument, load_plan_file
-from visway.preview._live import LivePreview, PreviewServerError
-from visway.preview._scene import TARGET_COLOR, PreviewScene, build_scene, candidate_labels
-from visway.preview._windows import RecordingWindow, import_meshcat, static_page
-from visway.visibility import VisibilityChecker
+from visway.vision.visibility import VisibilityChecker
 
 __all__ = [
     "DEFAULT_HOST",

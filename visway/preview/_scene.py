@@ -16,10 +16,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from visway.figures import verdict_colors
 from visway.io.plan_file import PlanDocument
 from visway.preview._visuals import robot_visuals, visual_poses
-from visway.visibility import VisibilityChecker
+from visway.preview.figures import verdict_colors
+from visway.vision.visibility import VisibilityChecker
 
 __all__ = ["TARGET_COLOR", "PreviewScene", "build_scene", "candidate_labels", "hex_color"]
 

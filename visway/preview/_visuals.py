@@ -1,6 +1,6 @@
 """The robot in the preview: its URDF visuals as Meshcat geometry, and their poses.
 
-Meshes resolve against :attr:`visway.robot.Robot.package_dirs` (``package://`` paths of
+Meshes resolve against :attr:`visway.kinematics.robot.Robot.package_dirs` (``package://`` paths of
 ``example-robot-data`` robots included); see :mod:`visway.preview._meshes` for how meshes
 other than STL and OBJ files are sent.
 """
@@ -15,8 +15,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from visway.kinematics.robot import Robot
 from visway.preview._meshes import IndexedMesh, mesh_arrays, simplify
-from visway.robot import Robot
 
 __all__ = ["Visual", "robot_visuals", "visual_poses"]
 

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from visway.errors import InterpolationError, InvalidInputError, ShapeError
-from visway.limits import JointLimits
+from visway.kinematics.limits import JointLimits
 from visway.trajectory.sampled import FloatArray, IntArray, Trajectory
 
 __all__ = [

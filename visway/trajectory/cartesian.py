@@ -10,7 +10,7 @@ import numpy as np
 from visway._checks import integer_at_least
 from visway.errors import InterpolationError, InvalidInputError, ShapeError, UnreachablePoseError
 from visway.geometry import as_transform
-from visway.limits import JointLimits
+from visway.kinematics.limits import JointLimits
 from visway.trajectory.base import FloatArray, PiecewiseInterpolator
 from visway.trajectory.cartesian_kinematics import CartesianKinematics, NearestIkKinematics
 from visway.trajectory.cartesian_plan import CartesianSegmentPlan, FlangeLine, joint_difference
@@ -49,7 +49,7 @@ class CartesianLinearInterpolator(PiecewiseInterpolator):
     segment ends are the waypoints themselves.
 
     Kinematics without a closed-form IK that can solve locally
-    (:class:`NearestIkKinematics`, e.g. a :class:`~visway.robot.Robot` with numeric IK)
+    (:class:`NearestIkKinematics`, e.g. a :class:`~visway.kinematics.robot.Robot` with numeric IK)
     are tracked with one local solve per step, ``ik_nearest(pose, seed)``, instead of
     enumerating every solution: the seed is the previous point (on redundant arms, more
     than 6 joints, pulled toward the next waypoint by the step's share of the remaining

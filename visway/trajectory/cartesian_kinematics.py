@@ -1,6 +1,6 @@
 """What the Cartesian interpolator needs from the robot: forward and inverse kinematics.
 
-:class:`visway.robot.Robot` provides both protocols.
+:class:`visway.kinematics.robot.Robot` provides both protocols.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ class CartesianKinematics(Protocol):
 class NearestIkKinematics(Protocol):
     """Kinematics that can also solve IK locally: one solution near a hint.
 
-    :class:`visway.robot.Robot` is one. Without a closed form (``has_closed_form_ik``
+    :class:`visway.kinematics.robot.Robot` is one. Without a closed form (``has_closed_form_ik``
     False), :class:`CartesianLinearInterpolator` tracks its lines with ``ik_nearest``.
     """
 

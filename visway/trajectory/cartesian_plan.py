@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from visway.geometry import slerp_rotation
-from visway.limits import JointLimits
+from visway.kinematics.limits import JointLimits
 from visway.trajectory.sampled import FloatArray
 
 if TYPE_CHECKING:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from visway.errors import InterpolationError
-from visway.limits import JointLimits
+from visway.kinematics.limits import JointLimits
 from visway.trajectory.base import FloatArray, PiecewiseInterpolator
 from visway.trajectory.joint_linear import joint_linear_durations
 

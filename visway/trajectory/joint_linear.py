@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from visway.limits import JointLimits
+from visway.kinematics.limits import JointLimits
 from visway.trajectory.base import FloatArray, PiecewiseInterpolator
 
 __all__ = ["JointLinearInterpolator", "LinearSegmentPlan", "joint_linear_durations"]

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from visway.errors import InvalidInputError
-from visway.limits import JointLimits
+from visway.kinematics.limits import JointLimits
 from visway.trajectory.base import FloatArray, IntArray, PiecewiseInterpolator
 
 __all__ = ["JointSequentialInterpolator", "SequentialSegmentPlan"]

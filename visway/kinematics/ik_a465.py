@@ -1,7 +1,7 @@
 """Closed-form inverse kinematics of the CRS A465: every solution of a flange pose.
 
 The arm has no shoulder or elbow offset and a spherical wrist (see
-:data:`visway.dh.A465_DH`), so the problem splits in two:
+:data:`visway.kinematics.dh.A465_DH`), so the problem splits in two:
 
 * position: the wrist centre ``p_w = p_flange - d6 * z_flange`` fixes joints 1-3
   (``q1`` or ``q1 + pi``, then elbow up or down from a planar two-link problem with
@@ -25,9 +25,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from visway._kernels import A465_IK_NOT_CLEAN, A465_IK_UNREACHABLE, a465_ik_kernel
-from visway.dh import A465_DH
 from visway.errors import UnreachablePoseError
 from visway.geometry import as_transform
+from visway.kinematics.dh import A465_DH
 
 __all__ = [
     "A465_IK_TOLERANCE",
@@ -105,7 +105,7 @@ def a465_ik(flange_in_base: ArrayLike) -> FloatArray:
       defined, ``q4 = 0`` is used, and the flipped variant (``q4 = pi``) is kept.
 
     Every returned row reproduces the validated pose through
-    :func:`visway.dh.dh_forward` with ``A465_DH`` to :data:`A465_IK_TOLERANCE`
+    :func:`visway.kinematics.dh.dh_forward` with ``A465_DH`` to :data:`A465_IK_TOLERANCE`
     (max abs entry of the (4, 4) difference); a candidate that does not is dropped.
     The validated pose is ``flange_in_base`` itself, or its re-orthonormalised
     version when the rotation block is off by more than 1e-12.
@@ -380,7 +380,7 @@ def _flange_pose(q: _Joints) -> _Pose:
     """Closed-form forward kinematics: ``dh_forward(A465_DH, q)[:3]`` row-major (12 floats).
 
     The solver's check of every candidate; the tests compare it with
-    :func:`visway.dh.dh_forward`.
+    :func:`visway.kinematics.dh.dh_forward`.
     """
     return _pose_from_arm(_arm(q[0], q[1], q[2]), q[3], q[4], q[5])
 

@@ -26,10 +26,10 @@ from numpy.typing import NDArray
 
 from visway.errors import RobotModelError
 from visway.geometry import as_vector
-from visway.limits import JointLimits
+from visway.kinematics.limits import JointLimits
 
 if TYPE_CHECKING:
-    from visway.robot import Robot
+    from visway.kinematics.robot import Robot
 
 __all__ = [
     "CONTINUOUS_LIMITS",
@@ -353,14 +353,15 @@ def load_robot(
     """Load a serial arm of ``example-robot-data`` by name.
 
     Only the kinematic model is built (from the URDF; no meshes are loaded). Limits come
-    from the URDF unless given (see :class:`visway.robot.Robot`).
+    from the URDF unless given (see :class:`visway.kinematics.robot.Robot`).
 
     Args:
         name: One of :data:`ROBOT_NAMES` (``"ur5"``, ``"panda"``, ``"kinova"`` ...).
         flange_frame: Tip frame; default the robot's flange (``tool0`` on URs,
             ``panda_link8`` on the Panda, see :data:`KNOWN_ROBOTS`).
         camera_in_flange: (4, 4) camera mount in the tip frame.
-        **kwargs: Passed to :meth:`visway.robot.Robot.from_urdf` (limits, numeric IK ...).
+        **kwargs: Passed to :meth:`visway.kinematics.robot.Robot.from_urdf` (limits,
+            numeric IK ...).
 
     Returns:
         The robot, named ``name``.
@@ -369,7 +370,7 @@ def load_robot(
         RobotModelError: Unknown name, missing frame, missing limits, or
             ``example-robot-data`` not installed.
     """
-    from visway.robot import Robot
+    from visway.kinematics.robot import Robot
 
     urdf = robot_urdf(name)
     tip = KNOWN_ROBOTS[name].tip_frame if flange_frame is None else flange_frame

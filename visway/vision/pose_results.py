@@ -1,4 +1,4 @@
-"""Results and errors of the pose estimation (:mod:`visway.pose_estimation`).
+"""Results and errors of the pose estimation (:mod:`visway.vision.pose_estimation`).
 
 A :class:`PoseEstimate` per image, :class:`ViewEstimates` for the two views of a task,
 and :class:`PoseEstimationError` for image points that give no trustworthy pose.

@@ -95,11 +95,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "demo":
-            from visway.demo import run_demo
+            from visway.cli.plan import run_demo
 
             return run_demo(args.out)
         if args.command == "plan":
-            from visway.demo import run_plan
+            from visway.cli.plan import run_plan
 
             return run_plan(
                 args.scenario,
@@ -111,7 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 desired_image=args.desired_image,
             )
         if args.command == "check":
-            from visway.check import run_check
+            from visway.io.plan_check import run_check
 
             return run_check(args.plan, args.factor)
         if args.command == "preview":

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from visway.planning.plan import Candidate, Plan
+from visway.planning.results import Candidate, Plan
 
 __all__ = ["candidate_table", "plan_summary"]
 

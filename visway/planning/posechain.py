@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway.geometry import as_transform, inverse
-from visway.robot import Robot
+from visway.kinematics.robot import Robot
 
 __all__ = ["PoseChain", "desired_flange_pose", "object_in_base"]
 

@@ -7,16 +7,16 @@ from pathlib import Path
 
 import numpy as np
 
+from visway.cli.report import candidate_table, plan_summary
 from visway.errors import NoVisiblePlanError
-from visway.figures import save_image_trajectories
 from visway.io.plan_file import write_plan
 from visway.io.scenario import BUILTIN_SCENARIOS, load_scenario
 from visway.planning.ibvs import IbvsOptions, desired_normalised_points, run_ibvs
-from visway.planning.plan import Candidate, Plan
 from visway.planning.planner import PlannerOptions, plan
+from visway.planning.results import Candidate, Plan
 from visway.planning.selection import simulate_segment
 from visway.planning.task import Task
-from visway.report import candidate_table, plan_summary
+from visway.preview.figures import save_image_trajectories
 from visway.trajectory import make_interpolator
 
 __all__ = [

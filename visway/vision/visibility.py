@@ -21,11 +21,11 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from visway import _kernels
-from visway.camera import Camera
 from visway.errors import ShapeError
 from visway.geometry import as_transform
-from visway.robot import Robot
-from visway.target import Target
+from visway.kinematics.robot import Robot
+from visway.vision.camera import Camera
+from visway.vision.target import Target
 
 __all__ = [
     "VisibilityChecker",

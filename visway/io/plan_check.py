@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from visway.io.plan_file import PlanDocument, load_plan_file
-from visway.planning.plan import Verification
+from visway.planning.results import Verification
 from visway.planning.verify import verify_motion
 from visway.trajectory import make_interpolator
 

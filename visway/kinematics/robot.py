@@ -5,10 +5,10 @@ patches it) and exports the chain as plain arrays (:class:`KinematicChain`) for 
 kernels, which therefore serve any serial chain of revolute and prismatic joints.
 
 Any fixed-base model is accepted: the chain from the base to the tip frame is extracted
-by :func:`visway.robots.arm_model` (joints off that path locked at neutral, continuous
+by :func:`visway.kinematics.models.arm_model` (joints off that path locked at neutral, continuous
 joints made revolute), so :attr:`Robot.dof` counts the arm joints only. Inverse
 kinematics: the closed-form solver when one is attached (the A465), the numeric
-enumerator of :mod:`visway.ik_numeric` otherwise.
+enumerator of :mod:`visway.kinematics.ik_numeric` otherwise.
 
 Default accelerations: 5x the velocity limit per second (``DEFAULT_ACCELERATION_FACTOR``)
 unless given, since URDFs carry no acceleration limits.
@@ -28,9 +28,9 @@ from numpy.typing import NDArray
 from visway._kernels import transform_is_clean
 from visway.errors import RobotModelError, UnreachablePoseError
 from visway.geometry import as_transform, as_vector
-from visway.ik_numeric import NumericIk, NumericIkSolver
-from visway.limits import JointLimits
-from visway.robots import arm_model, frame_id, load_robot, model_limits, read_urdf
+from visway.kinematics.ik_numeric import NumericIk, NumericIkSolver
+from visway.kinematics.limits import JointLimits
+from visway.kinematics.models import arm_model, frame_id, load_robot, model_limits, read_urdf
 
 __all__ = [
     "A465_ACCELERATION_DEG",
@@ -47,7 +47,7 @@ FloatArray = NDArray[np.float64]
 IkSolver = Callable[[FloatArray], FloatArray]
 
 #: The bundled A465 URDF (generated from the DH table by ``scripts/make_urdf.py``).
-A465_URDF = Path(__file__).resolve().parent / "data" / "crs_a465.urdf"
+A465_URDF = Path(__file__).resolve().parent.parent / "data" / "crs_a465.urdf"
 
 #: Joint accelerations of the A465 [deg/s^2] (one public model; unconfirmed).
 A465_ACCELERATION_DEG = (720.0, 720.0, 720.0, 1430.0, 1430.0, 1430.0)
@@ -196,7 +196,7 @@ class Robot:
     ) -> Robot:
         """Load a serial arm of ``example-robot-data`` by name (``"ur5"``, ``"panda"`` ...).
 
-        See :func:`visway.robots.load_robot`; ``flange_frame`` defaults to the robot's
+        See :func:`visway.kinematics.models.load_robot`; ``flange_frame`` defaults to the robot's
         flange and ``**kwargs`` go to :class:`Robot`.
 
         Raises:
@@ -216,7 +216,7 @@ class Robot:
         Returns:
             The robot.
         """
-        from visway.ik_a465 import a465_ik
+        from visway.kinematics.ik_a465 import a465_ik
 
         kwargs.setdefault("acceleration", np.radians(A465_ACCELERATION_DEG))
         kwargs.setdefault("ik_solver", a465_ik)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from visway.camera import Camera
+from visway.vision.camera import Camera
 
 __all__ = [
     "image_trajectory_axes",

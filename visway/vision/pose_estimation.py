@@ -8,7 +8,7 @@ error (``cv2.solvePnPRefineLM``), which is the maximum-likelihood pose under iso
 Gaussian pixel noise. Measured accuracy and the reasons for the choice are in
 ``docs/image-points.md``.
 
-Pixels ``(u, v)`` use the camera's own convention (:class:`visway.camera.Camera`: u right,
+Pixels ``(u, v)`` use the camera's own convention (:class:`visway.vision.camera.Camera`: u right,
 v down, the image spanning ``[0, width] x [0, height]``) and must be undistorted: the camera
 model has no lens distortion. The camera axes are OpenCV's, so the solver's rotation and
 translation are ``object_in_camera`` directly.
@@ -36,7 +36,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from visway._pnp import (
+from visway.errors import InvalidInputError, ShapeError
+from visway.geometry import rotation_angle
+from visway.vision._pnp import (
     CONDITION_LIMIT,
     DISTINCT_TOLERANCE,
     candidate_poses,
@@ -44,10 +46,8 @@ from visway._pnp import (
     reprojection_residuals,
     sensitivity,
 )
-from visway.camera import Camera
-from visway.errors import InvalidInputError, ShapeError
-from visway.geometry import rotation_angle
-from visway.pose_results import METHOD, PoseEstimate, PoseEstimationError, ViewEstimates
+from visway.vision.camera import Camera
+from visway.vision.pose_results import METHOD, PoseEstimate, PoseEstimationError, ViewEstimates
 
 __all__ = [
     "COLLINEAR_TOLERANCE",

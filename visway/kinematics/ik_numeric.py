@@ -1,7 +1,7 @@
 """Numeric inverse kinematics: every solution of a flange pose, for any serial arm.
 
 Deterministic multi-start damped least squares on the flange chain
-(:attr:`visway.robot.Robot.flange_chain`), compiled with Numba (``ik_dls_runs`` and
+(:attr:`visway.kinematics.robot.Robot.flange_chain`), compiled with Numba (``ik_dls_runs`` and
 ``ik_distinct_rows`` in :mod:`visway._kernels`):
 
 * seeds: scrambled Halton points (fixed by ``seed``) inside the joint limits, the same
@@ -43,8 +43,8 @@ from visway.errors import InvalidInputError
 from visway.geometry import as_transform
 
 if TYPE_CHECKING:
-    from visway.limits import JointLimits
-    from visway.robot import KinematicChain
+    from visway.kinematics.limits import JointLimits
+    from visway.kinematics.robot import KinematicChain
 
 __all__ = ["NumericIk", "NumericIkSolver", "halton"]
 
@@ -131,7 +131,7 @@ class NumericIkSolver:
 
     Args:
         settings: The enumerator settings.
-        chain: The flange chain (:attr:`visway.robot.Robot.flange_chain`).
+        chain: The flange chain (:attr:`visway.kinematics.robot.Robot.flange_chain`).
         limits: Joint limits; solutions are inside them.
     """
 

@@ -1,4 +1,4 @@
-"""OpenCV PnP for :mod:`visway.pose_estimation` (private): solutions and their sensitivity.
+"""OpenCV PnP for :mod:`visway.vision.pose_estimation` (private): solutions and their sensitivity.
 
 :func:`candidate_poses` runs SQPnP and IPPE (on the points flattened to their plane) and
 refines each start by Levenberg-Marquardt; :func:`sensitivity` predicts the pose error per
@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from visway.camera import Camera
 from visway.geometry import as_transform, rotation_angle
+from visway.vision.camera import Camera
 
 __all__ = [
     "CONDITION_LIMIT",

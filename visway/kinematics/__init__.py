@@ -1,0 +1,1 @@
+"""visway.kinematics."""
