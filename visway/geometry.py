@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError, InvalidRotationError, ShapeError
+from visway.typing import FloatArray
 
 __all__ = [
     "ROTATION_TOLERANCE",
@@ -28,8 +28,6 @@ __all__ = [
 
 #: Max deviation of ``R^T R`` from identity (Frobenius) and of ``det R`` from 1 accepted.
 ROTATION_TOLERANCE = 1e-6
-
-FloatArray = NDArray[np.float64]
 
 
 def as_vector(value: Any, size: int, name: str) -> FloatArray:

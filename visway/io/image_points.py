@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError
+from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.pose_estimation import (
     DEFAULT_MAX_REPROJECTION_PX,
@@ -56,7 +56,6 @@ __all__ = [
     "write_point_file",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Columns of a model-point file: name and object-frame coordinates [m].
 MODEL_COLUMNS = ("name", "x_m", "y_m", "z_m")

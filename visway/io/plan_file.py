@@ -9,9 +9,6 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
 from visway.errors import PlanFileError, RobotModelError
 from visway.io.plan_reader import PLAN_FORMAT, ROBOT_SOURCES, PlanDocument, load_plan_file
 from visway.kinematics.models import KNOWN_ROBOTS, robot_urdf
@@ -29,9 +26,6 @@ __all__ = [
     "robot_source",
     "write_plan",
 ]
-
-
-FloatArray = NDArray[np.float64]
 
 
 _LIMIT_KEYS = ("lower", "upper", "velocity", "acceleration")

@@ -10,11 +10,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import PlanFileError, VisWayError
 from visway.kinematics.robot import Robot
 from visway.trajectory import INTERPOLATION_NAMES
+from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.target import Box, Target
 
@@ -24,7 +24,6 @@ PLAN_FORMAT = "visway.plan/1"
 
 #: Values of ``robot.source``: how the plan's robot is re-created.
 ROBOT_SOURCES = ("builtin", "example-robot-data", "urdf")
-FloatArray = NDArray[np.float64]
 _LIMIT_KEYS = ("lower", "upper", "velocity", "acceleration")
 
 #: Keys a plan file may hold, per table (what :func:`visway.io.plan_file.plan_to_dict` writes).

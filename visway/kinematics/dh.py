@@ -8,11 +8,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+
+from visway.typing import FloatArray
 
 __all__ = ["A465_DH", "DHRow", "dh_forward", "dh_link_transform"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

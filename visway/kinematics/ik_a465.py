@@ -22,12 +22,13 @@ import math
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from visway._kernels import A465_IK_NOT_CLEAN, A465_IK_UNREACHABLE, a465_ik_kernel
 from visway.errors import UnreachablePoseError
 from visway.geometry import as_transform
 from visway.kinematics.dh import A465_DH
+from visway.typing import FloatArray
 
 __all__ = [
     "A465_IK_TOLERANCE",
@@ -36,7 +37,6 @@ __all__ = [
     "a465_ik_reference",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Max abs entry error of the (4, 4) flange pose that every returned solution meets.
 A465_IK_TOLERANCE = 1e-9

@@ -41,6 +41,7 @@ from visway._checks import integer_at_least, positive_number
 from visway._kernels import camera_poses, ik_distinct_rows, ik_dls_runs
 from visway.errors import InvalidInputError
 from visway.geometry import as_transform
+from visway.typing import FloatArray
 
 if TYPE_CHECKING:
     from visway.kinematics.limits import JointLimits
@@ -48,7 +49,6 @@ if TYPE_CHECKING:
 
 __all__ = ["NumericIk", "NumericIkSolver", "halton"]
 
-FloatArray = NDArray[np.float64]
 _TWO_PI = 2.0 * math.pi
 
 

@@ -6,13 +6,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError, JointLimitError, ShapeError
+from visway.typing import FloatArray
 
 __all__ = ["JointLimits"]
-
-FloatArray = NDArray[np.float64]
 
 
 def _vector(value: Any, name: str) -> FloatArray:

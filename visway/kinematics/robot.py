@@ -31,6 +31,7 @@ from visway.geometry import as_transform, as_vector
 from visway.kinematics.ik_numeric import NumericIk, NumericIkSolver
 from visway.kinematics.limits import JointLimits
 from visway.kinematics.models import arm_model, frame_id, load_robot, model_limits, read_urdf
+from visway.typing import FloatArray
 
 __all__ = [
     "A465_ACCELERATION_DEG",
@@ -43,7 +44,6 @@ __all__ = [
     "Robot",
 ]
 
-FloatArray = NDArray[np.float64]
 IkSolver = Callable[[FloatArray], FloatArray]
 
 #: The bundled A465 URDF (generated from the DH table by ``scripts/make_urdf.py``).

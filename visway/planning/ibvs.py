@@ -11,13 +11,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway import _kernels
 from visway._checks import integer_at_least, positive_number
 from visway.errors import TargetNotVisibleError
 from visway.geometry import as_transform
 from visway.kinematics.robot import Robot
+from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.target import Target
 
@@ -32,7 +32,6 @@ __all__ = [
     "run_ibvs",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Outcome labels, indexed by the kernel's status code.
 IBVS_OUTCOMES = (

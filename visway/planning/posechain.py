@@ -9,15 +9,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
 from visway.geometry import as_transform, inverse
 from visway.kinematics.robot import Robot
+from visway.typing import FloatArray
 
 __all__ = ["PoseChain", "desired_flange_pose", "object_in_base"]
-
-FloatArray = NDArray[np.float64]
 
 
 def object_in_base(

@@ -5,14 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
 from visway.trajectory import Trajectory
+from visway.typing import FloatArray
 
 __all__ = ["Candidate", "IbvsSummary", "Plan", "Verification"]
 
-FloatArray = NDArray[np.float64]
 
 #: Verdict labels of a candidate.
 VERDICTS = ("out_of_limits", "interpolation_failed", "loses_target", "visible", "ibvs_goal")

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import InterpolationError
 from visway.kinematics.limits import JointLimits
 from visway.planning.results import Candidate
 from visway.trajectory import Interpolator, Trajectory
+from visway.typing import FloatArray
 from visway.vision.visibility import VisibilityChecker
 
 __all__ = ["evaluate_candidates", "joint_distance", "simulate_segment"]
-
-FloatArray = NDArray[np.float64]
 
 
 def joint_distance(q_a: FloatArray, q_b: FloatArray) -> float:

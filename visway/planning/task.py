@@ -6,20 +6,18 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError, TargetNotVisibleError
 from visway.geometry import as_transform
 from visway.kinematics.robot import Robot
 from visway.planning.posechain import PoseChain
 from visway.trajectory import make_interpolator
+from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.target import Target
 from visway.vision.visibility import VisibilityChecker, border_margins
 
 __all__ = ["Task", "view_margin"]
-
-FloatArray = NDArray[np.float64]
 
 
 def view_margin(camera: Camera, target: Target, object_in_camera: FloatArray) -> float:

@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError
 from visway.kinematics.robot import Robot
 from visway.planning.results import Verification
 from visway.trajectory import Interpolator
+from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.visibility import reference_margins
 
 __all__ = ["verify_motion"]
 
-FloatArray = NDArray[np.float64]
 
 #: Relative slack on the velocity limits when checking sampled finite differences.
 VELOCITY_TOLERANCE = 1e-6

@@ -26,6 +26,7 @@ from visway.planning.results import Candidate, IbvsSummary, Plan
 from visway.planning.task import Task
 from visway.planning.verify import verify_motion
 from visway.trajectory import Interpolator, Trajectory
+from visway.typing import FloatArray
 from visway.vision.visibility import VisibilityChecker, VisibilityReport
 
 __all__ = [
@@ -36,7 +37,6 @@ __all__ = [
     "plan_with_waypoints",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Waypoint selection criteria: eq. (13), or the best-conditioned Jacobian on the segment.
 WAYPOINT_RULES = ("half_distance", "min_condition")

@@ -15,12 +15,11 @@ import uuid
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+
+from visway.typing import FloatArray, IntArray
 
 __all__ = ["GHOST_FACES", "IndexedMesh", "mesh_arrays", "simplify", "vertex_normals"]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 #: Most triangles kept per ghost link by :func:`simplify`.
 GHOST_FACES = 1500

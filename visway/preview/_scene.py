@@ -14,16 +14,15 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
 from visway.io.plan_file import PlanDocument
 from visway.preview._visuals import robot_visuals, visual_poses
 from visway.preview.figures import verdict_colors
+from visway.typing import FloatArray
 from visway.vision.visibility import VisibilityChecker
 
 __all__ = ["TARGET_COLOR", "PreviewScene", "build_scene", "candidate_labels", "hex_color"]
 
-FloatArray = NDArray[np.float64]
 
 #: Colour of the target's boxes (a magenta that neither the robot nor the background uses).
 TARGET_COLOR = "#d1208f"

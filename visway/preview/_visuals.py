@@ -13,14 +13,12 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
 from visway.kinematics.robot import Robot
 from visway.preview._meshes import IndexedMesh, mesh_arrays, simplify
+from visway.typing import FloatArray
 
 __all__ = ["Visual", "robot_visuals", "visual_poses"]
-
-FloatArray = NDArray[np.float64]
 
 
 def _rgba_int(rgba: Any) -> tuple[int, float]:

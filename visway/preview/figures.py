@@ -6,8 +6,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 
+from visway.typing import FloatArray
 from visway.vision.camera import Camera
 
 __all__ = [
@@ -17,8 +17,6 @@ __all__ = [
     "save_joint_trajectories",
     "verdict_colors",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 def _pyplot():  # type: ignore[no-untyped-def]

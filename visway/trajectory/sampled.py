@@ -12,11 +12,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError, ShapeError
+from visway.typing import FloatArray, IntArray
 
 __all__ = ["FloatArray", "IntArray", "Trajectory"]
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 
 def _readonly(arr: NDArray[np.generic]) -> None:

@@ -12,9 +12,9 @@ from typing import Any
 
 import cv2
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.geometry import as_transform, rotation_angle
+from visway.typing import FloatArray
 from visway.vision.camera import Camera
 
 __all__ = [
@@ -29,7 +29,6 @@ __all__ = [
     "sensitivity",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Largest accepted condition number of the pixel Jacobian with respect to the pose
 #: (rotation [rad] and translation divided by the object distance): above it the worst

@@ -34,10 +34,10 @@ from typing import Any
 
 import cv2
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError, ShapeError
 from visway.geometry import rotation_angle
+from visway.typing import FloatArray
 from visway.vision._pnp import (
     CONDITION_LIMIT,
     DISTINCT_TOLERANCE,
@@ -64,7 +64,6 @@ __all__ = [
     "task_views_from_images",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: Fewest correspondences accepted.
 MIN_POINTS = 4

@@ -11,13 +11,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError
+from visway.typing import FloatArray
 
 __all__ = ["METHOD", "PoseEstimate", "PoseEstimationError", "ViewEstimates"]
 
-FloatArray = NDArray[np.float64]
 
 #: Name of the estimation method recorded in reports and ``plan.json``.
 METHOD = "sqpnp+lm"

@@ -10,14 +10,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from visway.errors import InvalidInputError
 from visway.geometry import as_transform, as_vector
+from visway.typing import FloatArray
 
 __all__ = ["Box", "Target"]
 
-FloatArray = NDArray[np.float64]
 
 _CORNERS = np.array(
     [[sx, sy, sz] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5) for sz in (-0.5, 0.5)]

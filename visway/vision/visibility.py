@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
 from visway import _kernels
 from visway.errors import ShapeError
 from visway.geometry import as_transform
 from visway.kinematics.robot import Robot
+from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.target import Target
 
@@ -34,8 +34,6 @@ __all__ = [
     "reference_margins",
     "reference_projection",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, eq=False)
