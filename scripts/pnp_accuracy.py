@@ -22,6 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from visway.errors import PoseEstimationError
 from visway.geometry import rotation_angle
 from visway.io.image_points import (
     format_image_points,
@@ -30,7 +31,7 @@ from visway.io.image_points import (
     write_point_file,
 )
 from visway.io.scenario import load_scenario
-from visway.vision.pose_estimation import PoseEstimationError, estimate_pose
+from visway.vision.pose_estimation import estimate_pose
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "examples" / "side_view.toml"

@@ -14,12 +14,11 @@ from conftest import look_at, make_task
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from visway.errors import InvalidInputError, ShapeError
+from visway.errors import InvalidInputError, PointFileError, PoseEstimationError, ShapeError
 from visway.geometry import inverse, rotation_angle, rpy_deg, transform_from
 from visway.io.image_points import (
     ImagePoints,
     ModelPoints,
-    PointFileError,
     format_image_points,
     format_model_points,
     load_task_views,
@@ -36,7 +35,6 @@ from visway.planning.task import Task
 from visway.vision.camera import Camera, xc_hr70
 from visway.vision.pose_estimation import (
     METHOD,
-    PoseEstimationError,
     ViewEstimates,
     estimate_pose,
     reprojection_residuals,

@@ -16,6 +16,9 @@ __all__ = [
     "JointLimitError",
     "NoVisiblePlanError",
     "PlanFileError",
+    "PointFileError",
+    "PoseEstimationError",
+    "PreviewServerError",
     "RobotModelError",
     "ScenarioError",
     "ShapeError",
@@ -113,3 +116,39 @@ class ScenarioError(InvalidInputError):
 
 class PlanFileError(InvalidInputError):
     """A plan file is not a valid ``visway.plan/1`` document."""
+
+
+class PoseEstimationError(InvalidInputError):
+    """Image points from which no trustworthy object pose can be computed.
+
+    Attributes:
+        received: What was wrong (counts, the offending points, errors in px).
+        expected: What would have been accepted.
+    """
+
+
+class PointFileError(InvalidInputError):
+    """A model-point or image-point CSV file is malformed or does not match the model.
+
+    Attributes:
+        source: The file (or label) at fault.
+        line: 1-based line number of the offending row, or None for the whole file.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        source: str,
+        line: int | None = None,
+        received: Any = None,
+        expected: Any = None,
+    ) -> None:
+        where = f"{source}:{line}" if line is not None else source
+        super().__init__(f"{where}: {message}", received=received, expected=expected)
+        self.source = source
+        self.line = line
+
+
+class PreviewServerError(VisWayError):
+    """The live Meshcat server could not be started or stopped talking."""

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from visway.errors import InvalidInputError
+from visway.errors import InvalidInputError, PointFileError
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.pose_estimation import (
@@ -44,7 +44,6 @@ __all__ = [
     "MODEL_COLUMNS",
     "ImagePoints",
     "ModelPoints",
-    "PointFileError",
     "format_image_points",
     "format_model_points",
     "load_task_views",
@@ -61,29 +60,6 @@ __all__ = [
 MODEL_COLUMNS = ("name", "x_m", "y_m", "z_m")
 #: Columns of an image-point file: name and pixel coordinates [px].
 IMAGE_COLUMNS = ("name", "u_px", "v_px")
-
-
-class PointFileError(InvalidInputError):
-    """A model-point or image-point CSV file is malformed or does not match the model.
-
-    Attributes:
-        source: The file (or label) at fault.
-        line: 1-based line number of the offending row, or None for the whole file.
-    """
-
-    def __init__(
-        self,
-        message: str,
-        *,
-        source: str,
-        line: int | None = None,
-        received: Any = None,
-        expected: Any = None,
-    ) -> None:
-        where = f"{source}:{line}" if line is not None else source
-        super().__init__(f"{where}: {message}", received=received, expected=expected)
-        self.source = source
-        self.line = line
 
 
 @dataclass(frozen=True)

@@ -44,8 +44,8 @@ from visway.geometry import as_transform
 from visway.typing import FloatArray
 
 if TYPE_CHECKING:
+    from visway.kinematics.chain import KinematicChain
     from visway.kinematics.limits import JointLimits
-    from visway.kinematics.robot import KinematicChain
 
 __all__ = ["NumericIk", "NumericIkSolver", "halton"]
 

@@ -8,8 +8,8 @@ stored as cos/sin) become revolute joints with an angle, limited to ``[-pi, pi]`
 (:data:`CONTINUOUS_LIMITS`) unless the caller gives other limits. A model that already is
 such a chain is returned unchanged (the same object).
 
-:func:`load_robot` loads one of the serial arms shipped with ``example-robot-data``
-(:data:`ROBOT_NAMES`) from its URDF, with a default tip frame per robot.
+:meth:`visway.kinematics.robot.Robot.from_name` loads one of the serial arms shipped
+with ``example-robot-data`` (:data:`ROBOT_NAMES`) from its URDF, with a default tip frame per robot.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import difflib
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -28,9 +28,6 @@ from visway.errors import RobotModelError
 from visway.geometry import as_vector
 from visway.kinematics.limits import JointLimits
 
-if TYPE_CHECKING:
-    from visway.kinematics.robot import Robot
-
 __all__ = [
     "CONTINUOUS_LIMITS",
     "KNOWN_ROBOTS",
@@ -38,7 +35,6 @@ __all__ = [
     "NamedRobot",
     "arm_model",
     "frame_id",
-    "load_robot",
     "model_limits",
     "prismatic_joints",
     "read_urdf",
@@ -91,7 +87,8 @@ class NamedRobot:
 
 _NEEDS_VELOCITY = "its URDF gives no velocity limit for joints 1, 4 and 6: give limits"
 
-#: Serial arms of ``example-robot-data`` that :func:`load_robot` knows, by name.
+#: Serial arms of ``example-robot-data`` that
+#: :func:`visway.kinematics.robot.load_robot` knows, by name.
 KNOWN_ROBOTS: dict[str, NamedRobot] = {
     "bravo7_no_ee": NamedRobot("Bravo7NoEndEffectorLoader", "contact_point", _NEEDS_VELOCITY),
     "kinova": NamedRobot("KinovaLoader", "j2s6s200_end_effector", "continuous joints 1, 4, 6"),
@@ -109,7 +106,7 @@ KNOWN_ROBOTS: dict[str, NamedRobot] = {
     "z1": NamedRobot("Z1Loader", "link06", "gripper locked"),
 }
 
-#: Names :func:`load_robot` accepts, sorted.
+#: Names :func:`visway.kinematics.robot.load_robot` accepts, sorted.
 ROBOT_NAMES: tuple[str, ...] = tuple(sorted(KNOWN_ROBOTS))
 
 
@@ -342,37 +339,3 @@ def robot_urdf(name: str) -> Path:
             expected="an installed model",
         ) from exc
     return Path(root) / subpath
-
-
-def load_robot(
-    name: str,
-    flange_frame: str | None = None,
-    camera_in_flange: Any = None,
-    **kwargs: Any,
-) -> Robot:
-    """Load a serial arm of ``example-robot-data`` by name.
-
-    Only the kinematic model is built (from the URDF; no meshes are loaded). Limits come
-    from the URDF unless given (see :class:`visway.kinematics.robot.Robot`).
-
-    Args:
-        name: One of :data:`ROBOT_NAMES` (``"ur5"``, ``"panda"``, ``"kinova"`` ...).
-        flange_frame: Tip frame; default the robot's flange (``tool0`` on URs,
-            ``panda_link8`` on the Panda, see :data:`KNOWN_ROBOTS`).
-        camera_in_flange: (4, 4) camera mount in the tip frame.
-        **kwargs: Passed to :meth:`visway.kinematics.robot.Robot.from_urdf` (limits,
-            numeric IK ...).
-
-    Returns:
-        The robot, named ``name``.
-
-    Raises:
-        RobotModelError: Unknown name, missing frame, missing limits, or
-            ``example-robot-data`` not installed.
-    """
-    from visway.kinematics.robot import Robot
-
-    urdf = robot_urdf(name)
-    tip = KNOWN_ROBOTS[name].tip_frame if flange_frame is None else flange_frame
-    kwargs.setdefault("name", name)
-    return Robot.from_urdf(urdf, tip, camera_in_flange, **kwargs)

@@ -17,20 +17,26 @@ unless given, since URDFs carry no acceleration limits.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import NDArray
 
 from visway._kernels import transform_is_clean
 from visway.errors import RobotModelError, UnreachablePoseError
 from visway.geometry import as_transform, as_vector
+from visway.kinematics.chain import JOINT_PRISMATIC, JOINT_REVOLUTE, KinematicChain
 from visway.kinematics.ik_numeric import NumericIk, NumericIkSolver
 from visway.kinematics.limits import JointLimits
-from visway.kinematics.models import arm_model, frame_id, load_robot, model_limits, read_urdf
+from visway.kinematics.models import (
+    KNOWN_ROBOTS,
+    arm_model,
+    frame_id,
+    model_limits,
+    read_urdf,
+    robot_urdf,
+)
 from visway.typing import FloatArray
 
 __all__ = [
@@ -42,6 +48,7 @@ __all__ = [
     "JOINT_REVOLUTE",
     "KinematicChain",
     "Robot",
+    "load_robot",
 ]
 
 IkSolver = Callable[[FloatArray], FloatArray]
@@ -61,32 +68,7 @@ DEFAULT_CAMERA_IN_FLANGE: FloatArray = np.array(
 #: Acceleration limits default to this many times the velocity limits [1/s].
 DEFAULT_ACCELERATION_FACTOR = 5.0
 
-JOINT_REVOLUTE = 0
-JOINT_PRISMATIC = 1
-
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
-
-
-@dataclass(frozen=True, eq=False)
-class KinematicChain:
-    """A serial chain as plain arrays, the form the Numba kernels take.
-
-    Camera pose: ``T = P_1 M_1(q_1) P_2 M_2(q_2) ... P_n M_n(q_n) tip`` where ``P_i`` is
-    ``placements[i]`` (joint ``i`` in its parent joint, (4, 4)), ``M_i`` the joint motion
-    (rotation about or translation along ``axes[i]``) and ``tip`` the camera in the last
-    joint frame.
-
-    Attributes:
-        placements: (n, 4, 4) joint placements in the parent joint frame.
-        axes: (n, 3) unit joint axes in the joint frame.
-        joint_types: (n,) int64, ``JOINT_REVOLUTE`` or ``JOINT_PRISMATIC``.
-        tip: (4, 4) pose of the camera in the last joint frame.
-    """
-
-    placements: FloatArray = field(repr=False)
-    axes: FloatArray = field(repr=False)
-    joint_types: NDArray[np.int64] = field(repr=False)
-    tip: FloatArray = field(repr=False)
 
 
 class Robot:
@@ -196,7 +178,7 @@ class Robot:
     ) -> Robot:
         """Load a serial arm of ``example-robot-data`` by name (``"ur5"``, ``"panda"`` ...).
 
-        See :func:`visway.kinematics.models.load_robot`; ``flange_frame`` defaults to the robot's
+        See :func:`load_robot`; ``flange_frame`` defaults to the robot's
         flange and ``**kwargs`` go to :class:`Robot`.
 
         Raises:
@@ -401,3 +383,35 @@ def _validated_pose(value: Any) -> FloatArray:
     ):
         return value
     return as_transform(value, "flange_in_base")
+
+
+def load_robot(
+    name: str,
+    flange_frame: str | None = None,
+    camera_in_flange: Any = None,
+    **kwargs: Any,
+) -> Robot:
+    """Load a serial arm of ``example-robot-data`` by name.
+
+    Only the kinematic model is built (from the URDF; no meshes are loaded). Limits come
+    from the URDF unless given (see :class:`visway.kinematics.robot.Robot`).
+
+    Args:
+        name: One of :data:`ROBOT_NAMES` (``"ur5"``, ``"panda"``, ``"kinova"`` ...).
+        flange_frame: Tip frame; default the robot's flange (``tool0`` on URs,
+            ``panda_link8`` on the Panda, see :data:`KNOWN_ROBOTS`).
+        camera_in_flange: (4, 4) camera mount in the tip frame.
+        **kwargs: Passed to :meth:`visway.kinematics.robot.Robot.from_urdf` (limits,
+            numeric IK ...).
+
+    Returns:
+        The robot, named ``name``.
+
+    Raises:
+        RobotModelError: Unknown name, missing frame, missing limits, or
+            ``example-robot-data`` not installed.
+    """
+    urdf = robot_urdf(name)
+    tip = KNOWN_ROBOTS[name].tip_frame if flange_frame is None else flange_frame
+    kwargs.setdefault("name", name)
+    return Robot.from_urdf(urdf, tip, camera_in_flange, **kwargs)

@@ -32,8 +32,9 @@ from types import FrameType
 
 import numpy as np
 
+from visway.errors import PreviewServerError
 from visway.io.plan_file import PlanDocument, load_plan_file
-from visway.preview._live import LivePreview, PreviewServerError
+from visway.preview._live import LivePreview
 from visway.preview._scene import TARGET_COLOR, PreviewScene, build_scene, candidate_labels
 from visway.preview._windows import RecordingWindow, import_meshcat, static_page
 from visway.preview.figures import (

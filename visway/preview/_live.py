@@ -13,19 +13,15 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO
 
-from visway.errors import InvalidInputError, VisWayError
+from visway.errors import InvalidInputError, PreviewServerError, VisWayError
 from visway.io.plan_file import PlanDocument
 from visway.preview._scene import build_scene
 from visway.preview._windows import ZmqWindow, import_meshcat
 
-__all__ = ["LivePreview", "PreviewServerError"]
+__all__ = ["LivePreview"]
 
 _SERVER_SCRIPT = Path(__file__).resolve().parent / "_server.py"
 _START_TIMEOUT_S = 30.0
-
-
-class PreviewServerError(VisWayError):
-    """The live Meshcat server could not be started or stopped talking."""
 
 
 def _read_line(proc: subprocess.Popen[bytes], deadline: float, log: IO[bytes]) -> str:

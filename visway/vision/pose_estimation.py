@@ -35,7 +35,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from visway.errors import InvalidInputError, ShapeError
+from visway.errors import InvalidInputError, PoseEstimationError, ShapeError
 from visway.geometry import rotation_angle
 from visway.typing import FloatArray
 from visway.vision._pnp import (
@@ -47,7 +47,7 @@ from visway.vision._pnp import (
     sensitivity,
 )
 from visway.vision.camera import Camera
-from visway.vision.pose_results import METHOD, PoseEstimate, PoseEstimationError, ViewEstimates
+from visway.vision.pose_results import METHOD, PoseEstimate, ViewEstimates
 
 __all__ = [
     "COLLINEAR_TOLERANCE",
@@ -57,7 +57,6 @@ __all__ = [
     "METHOD",
     "MIN_POINTS",
     "PoseEstimate",
-    "PoseEstimationError",
     "ViewEstimates",
     "estimate_pose",
     "reprojection_residuals",

@@ -12,10 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from visway.errors import InvalidInputError
 from visway.typing import FloatArray
 
-__all__ = ["METHOD", "PoseEstimate", "PoseEstimationError", "ViewEstimates"]
+__all__ = ["METHOD", "PoseEstimate", "ViewEstimates"]
 
 
 #: Name of the estimation method recorded in reports and ``plan.json``.
@@ -24,15 +23,6 @@ METHOD = "sqpnp+lm"
 
 def _finite_or_none(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
-
-
-class PoseEstimationError(InvalidInputError):
-    """Image points from which no trustworthy object pose can be computed.
-
-    Attributes:
-        received: What was wrong (counts, the offending points, errors in px).
-        expected: What would have been accepted.
-    """
 
 
 @dataclass(frozen=True)
