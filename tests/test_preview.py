@@ -18,12 +18,12 @@ import pytest
 from conftest import make_plan_file
 
 from visway.cli.main import main
+from visway.cli.preview import run_preview
 from visway.errors import InvalidInputError, PlanFileError
 from visway.io.plan_file import load_plan_file
 from visway.preview import (
     DEFAULT_HOST,
     preview,
-    run_preview,
     save_figures,
     static_preview,
     write_static_preview,

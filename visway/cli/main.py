@@ -95,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "demo":
-            from visway.cli.plan import run_demo
+            from visway.cli.demo import run_demo
 
             return run_demo(args.out)
         if args.command == "plan":
@@ -111,11 +111,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 desired_image=args.desired_image,
             )
         if args.command == "check":
-            from visway.io.plan_check import run_check
+            from visway.cli.check import run_check
 
             return run_check(args.plan, args.factor)
         if args.command == "preview":
-            from visway.preview import run_preview
+            from visway.cli.preview import run_preview
 
             return run_preview(
                 args.plan,

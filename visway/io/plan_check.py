@@ -1,18 +1,17 @@
-"""``visway check``: independent re-verification of a plan file."""
+"""Independent re-verification of a plan file (what ``visway check`` runs)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from visway.io.plan_file import PlanDocument, load_plan_file
+from visway.io.plan_file import PlanDocument
 from visway.planning.results import Verification
 from visway.planning.verify import verify_motion
 from visway.trajectory import make_interpolator
 
-__all__ = ["CheckResult", "check_plan", "run_check"]
+__all__ = ["CheckResult", "check_plan"]
 
 
 @dataclass(frozen=True)
@@ -41,21 +40,3 @@ def check_plan(doc: PlanDocument, factor: float = 10.0) -> CheckResult:
     match = traj.q.shape == doc.q.shape and bool(np.allclose(traj.q, doc.q, atol=1e-9))
     passed = verification.passed and match and doc.visible
     return CheckResult(verification, match, doc.visible, passed)
-
-
-def run_check(path: Path, factor: float) -> int:
-    """CLI body of ``visway check``; returns the exit code."""
-    doc = load_plan_file(path)
-    result = check_plan(doc, factor)
-    v = result.verification
-    print(f"{path}: {doc.interpolation}, {doc.waypoints.shape[0]} waypoints")
-    print(f"  re-sampled at {v.factor:g}x the frame rate: {v.samples} samples")
-    print(f"  min margin {v.min_margin_px:.2f} px at t = {v.worst_time_s:.3f} s (worst sample)")
-    print(
-        f"  joint position limits: {'ok' if v.within_limits else 'VIOLATED'}; "
-        f"velocity limits: {'ok' if v.within_velocity else 'VIOLATED'}"
-    )
-    print(f"  samples in the file match the waypoints: {'yes' if result.samples_match else 'NO'}")
-    print(f"  file claims visible: {'yes' if doc.visible else 'no'}")
-    print("PASS" if result.passed else "FAIL")
-    return 0 if result.passed else 1

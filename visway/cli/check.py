@@ -1,0 +1,28 @@
+"""``visway check``: print the independent re-check of a plan file; exit 1 on failure."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from visway.io.plan_check import check_plan
+from visway.io.plan_file import load_plan_file
+
+__all__ = ["run_check"]
+
+
+def run_check(path: Path, factor: float) -> int:
+    """CLI body of ``visway check``; returns the exit code."""
+    doc = load_plan_file(path)
+    result = check_plan(doc, factor)
+    v = result.verification
+    print(f"{path}: {doc.interpolation}, {doc.waypoints.shape[0]} waypoints")
+    print(f"  re-sampled at {v.factor:g}x the frame rate: {v.samples} samples")
+    print(f"  min margin {v.min_margin_px:.2f} px at t = {v.worst_time_s:.3f} s (worst sample)")
+    print(
+        f"  joint position limits: {'ok' if v.within_limits else 'VIOLATED'}; "
+        f"velocity limits: {'ok' if v.within_velocity else 'VIOLATED'}"
+    )
+    print(f"  samples in the file match the waypoints: {'yes' if result.samples_match else 'NO'}")
+    print(f"  file claims visible: {'yes' if doc.visible else 'no'}")
+    print("PASS" if result.passed else "FAIL")
+    return 0 if result.passed else 1
