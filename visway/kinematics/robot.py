@@ -44,9 +44,6 @@ __all__ = [
     "A465_URDF",
     "DEFAULT_ACCELERATION_FACTOR",
     "DEFAULT_CAMERA_IN_FLANGE",
-    "JOINT_PRISMATIC",
-    "JOINT_REVOLUTE",
-    "KinematicChain",
     "Robot",
     "load_robot",
 ]

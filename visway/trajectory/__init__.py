@@ -6,11 +6,6 @@ exact sample, and ``position(waypoints, limits, times)`` evaluates the same
 continuous-time motion anywhere. Use :func:`make_interpolator` to build one by name.
 """
 
-from __future__ import annotations
-
-import difflib
-
-from visway.errors import InvalidInputError
 from visway.trajectory.base import Interpolator, PiecewiseInterpolator, SegmentPlan, Trajectory
 from visway.trajectory.cartesian import (
     CartesianKinematics,
@@ -22,6 +17,7 @@ from visway.trajectory.joint_linear import JointLinearInterpolator
 from visway.trajectory.joint_sequential import JointSequentialInterpolator
 from visway.trajectory.lspb import LSPBInterpolator
 from visway.trajectory.quintic import QuinticInterpolator
+from visway.trajectory.registry import INTERPOLATION_NAMES, make_interpolator
 
 __all__ = [
     "INTERPOLATION_NAMES",
@@ -39,51 +35,3 @@ __all__ = [
     "Trajectory",
     "make_interpolator",
 ]
-
-_JOINT_SPACE: dict[str, type[PiecewiseInterpolator]] = {
-    JointLinearInterpolator.name: JointLinearInterpolator,
-    JointSequentialInterpolator.name: JointSequentialInterpolator,
-    LSPBInterpolator.name: LSPBInterpolator,
-    QuinticInterpolator.name: QuinticInterpolator,
-    HermiteInterpolator.name: HermiteInterpolator,
-}
-
-#: Names accepted by :func:`make_interpolator`, sorted.
-INTERPOLATION_NAMES: tuple[str, ...] = tuple(
-    sorted([*_JOINT_SPACE, CartesianLinearInterpolator.name])
-)
-
-
-def make_interpolator(name: str, kinematics: CartesianKinematics | None = None) -> Interpolator:
-    """Build an interpolator (with default options) by its registry name.
-
-    Args:
-        name: One of :data:`INTERPOLATION_NAMES`.
-        kinematics: Required for ``"cartesian_linear"``, ignored otherwise.
-
-    Returns:
-        The interpolator.
-
-    Raises:
-        InvalidInputError: Unknown name (the message suggests the closest valid one), or
-            ``"cartesian_linear"`` without ``kinematics``.
-    """
-    if not isinstance(name, str) or name not in INTERPOLATION_NAMES:
-        guess = difflib.get_close_matches(str(name), INTERPOLATION_NAMES, n=1)
-        hint = f" Did you mean '{guess[0]}'?" if guess else ""
-        raise InvalidInputError(
-            f"unknown interpolation {name!r}; valid names: {', '.join(INTERPOLATION_NAMES)}."
-            + hint,
-            received=name,
-            expected=INTERPOLATION_NAMES,
-        )
-    if name == CartesianLinearInterpolator.name:
-        if kinematics is None:
-            raise InvalidInputError(
-                "interpolation 'cartesian_linear' needs kinematics (an object with "
-                "flange_pose(q) and ik_solutions(flange_in_base))",
-                received=None,
-                expected="CartesianKinematics",
-            )
-        return CartesianLinearInterpolator(kinematics)
-    return _JOINT_SPACE[name]()

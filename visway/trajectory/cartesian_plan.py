@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -17,12 +17,28 @@ from visway.geometry import slerp_rotation
 from visway.kinematics.limits import JointLimits
 from visway.trajectory.sampled import FloatArray
 
-if TYPE_CHECKING:
-    from visway.trajectory.cartesian import CartesianLinearInterpolator
-
-__all__ = ["CartesianSegmentPlan", "FlangeLine", "joint_difference"]
+__all__ = ["CartesianSegmentPlan", "FlangeLine", "LineTracker", "joint_difference"]
 
 _TWO_PI = 2.0 * math.pi
+
+
+class LineTracker(Protocol):
+    """What a segment plan needs of its interpolator: IK tracking along a flange line."""
+
+    @property
+    def local_ik(self) -> bool:
+        """Track with local IK from a seed (True) or pick the closest of all solutions."""
+        ...
+
+    def _track(
+        self,
+        line: FlangeLine,
+        fraction: float,
+        previous: FloatArray,
+        limits: JointLimits,
+        segment: int,
+        seed: FloatArray | None = None,
+    ) -> FloatArray: ...
 
 
 def joint_difference(a: FloatArray, b: FloatArray, wrap: bool) -> FloatArray:
@@ -77,7 +93,7 @@ class CartesianSegmentPlan:
     durations: FloatArray
     fine_fractions: tuple[FloatArray, ...] = field(repr=False)
     fine_q: tuple[FloatArray, ...] = field(repr=False)
-    interpolator: CartesianLinearInterpolator = field(repr=False)
+    interpolator: LineTracker = field(repr=False)
     limits: JointLimits = field(repr=False)
     lines: tuple[FlangeLine | None, ...] = field(repr=False)
 
