@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -86,3 +87,19 @@ def test_every_interpolator_plans_or_fails_typed(task: Task, interpolation: str)
         return
     assert plan_i.visible
     assert plan_i.verification is not None and plan_i.verification.passed
+
+
+def test_plan_runs_only_what_was_asked_and_the_demo_compares_damping(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``visway plan`` plans; the DLS-versus-pseudo-inverse comparison is the demo's."""
+    from visway.cli.main import main
+
+    assert main(["plan", "paper_experiment_2"]) == 0
+    plan_out = capsys.readouterr().out
+    assert "waypoints" in plan_out
+    assert "pseudo-inverse" not in plan_out
+    assert main(["demo", "--out", str(tmp_path)]) == 0
+    demo_out = capsys.readouterr().out
+    assert "plain pseudo-inverse" in demo_out
+    assert "damped least squares" in demo_out

@@ -16,7 +16,9 @@ def run_demo(out: Path) -> int:
     for name in BUILTIN_SCENARIOS:
         if not _available(name):
             continue
-        code = max(code, run_plan(name, out / name, force=True, preview_html=True))
+        code = max(
+            code, run_plan(name, out / name, force=True, preview_html=True, compare_damping=True)
+        )
         print()
     return code
 

@@ -7,41 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
+from visway.cli.damping import damping_comparison
 from visway.cli.report import candidate_table, plan_summary
 from visway.errors import NoVisiblePlanError
 from visway.io.plan_file import write_plan
 from visway.io.scenario import load_scenario
-from visway.planning.ibvs import IbvsOptions, desired_normalised_points, run_ibvs
 from visway.planning.planner import PlannerOptions, plan
-from visway.planning.task import Task
 from visway.preview.plan_figures import candidate_figure, waypoint_figures
 
-__all__ = ["damping_comparison", "run_plan"]
-
-
-def damping_comparison(task: Task) -> str:
-    """Run virtual IBVS with damped least squares and with the plain pseudo-inverse."""
-    chain = task.pose_chain()
-    checker = task.checker()
-    target_xy = desired_normalised_points(task.camera, task.target, task.object_in_camera_desired)
-    lines = ["  robot-Jacobian inverse during virtual IBVS:"]
-    for use_dls in (True, False):
-        run = run_ibvs(
-            task.robot,
-            task.camera,
-            checker.points_in_base,
-            target_xy,
-            chain.camera_in_base_desired,
-            task.q_initial,
-            IbvsOptions(use_dls=use_dls),
-        )
-        lines.append(
-            f"    {'damped least squares' if use_dls else 'plain pseudo-inverse':<21}: "
-            f"{run.outcome} at iteration {run.iterations}, min singular value "
-            f"{run.min_singular_value:.2g}, largest joint step {run.max_joint_step_rad:.4f} rad, "
-            f"final error {run.pixel_rms[-1]:.3f} px"
-        )
-    return "\n".join(lines)
+__all__ = ["run_plan"]
 
 
 def run_plan(
@@ -54,8 +28,13 @@ def run_plan(
     initial_image: Path | None = None,
     desired_image: Path | None = None,
     preview_html: bool = False,
+    compare_damping: bool = False,
 ) -> int:
-    """Plan one scenario, print the candidate table, write outputs to ``out``."""
+    """Plan one scenario, print the candidate table, write outputs to ``out``.
+
+    ``compare_damping`` (the demo's paper experiment) also runs virtual IBVS with the plain
+    pseudo-inverse and prints it beside damped least squares; ``visway plan`` does not.
+    """
     sc = load_scenario(scenario, initial_image=initial_image, desired_image=desired_image)
     task = sc.task
     if interpolation is not None:
@@ -79,7 +58,7 @@ def run_plan(
         raise
     print(candidate_table(result.candidates, result.chosen_index))
     print(plan_summary(result))
-    if result.ibvs is not None:
+    if compare_damping and result.ibvs is not None:
         print(damping_comparison(task))
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
