@@ -41,7 +41,7 @@ bench: | $(PY)
 	cut -d' ' -f1-3 /proc/loadavg > benchmarks/bench.load
 	$(VENV)/bin/pytest benchmarks -q -p no:cacheprovider --benchmark-min-rounds=5 \
 		--benchmark-max-time=1.0 --benchmark-json=benchmarks/bench.json
-	$(PY) benchmarks/report.py benchmarks/bench.json benchmarks/RESULTS.md
+	$(PY) -m benchmarks.report benchmarks/bench.json benchmarks/RESULTS.md
 
 clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache

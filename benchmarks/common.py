@@ -131,3 +131,8 @@ def machine() -> dict[str, str]:
     except Exception:
         pass
     return info
+
+
+def tag(benchmark, case: str, variant: str, per: int = 1, unit: str = "call", **extra) -> None:
+    """Label a benchmark for ``benchmarks/report.py``."""
+    benchmark.extra_info.update(case=case, variant=variant, per=per, unit=unit, **extra)

@@ -23,8 +23,3 @@ def peer() -> None:
     reason = peer_available()
     if reason is not None:
         pytest.skip(f"peer toolchain not installed (pip install '.[bench]'): {reason}")
-
-
-def tag(benchmark, case: str, variant: str, per: int = 1, unit: str = "call", **extra) -> None:
-    """Label a benchmark for ``benchmarks/report.py``."""
-    benchmark.extra_info.update(case=case, variant=variant, per=per, unit=unit, **extra)

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
 
 from benchmarks.baselines import peer_available  # noqa: E402
 from benchmarks.common import machine  # noqa: E402

@@ -7,11 +7,9 @@ import subprocess
 import sys
 import tempfile
 
-from benchmarks.common import ROOT
-from benchmarks.conftest import tag
+from benchmarks.common import ROOT, tag
 
 SCRIPT = (
-    "import sys; sys.path.insert(0, {root!r})\n"
     "import visway\n"
     "from benchmarks.common import experiment_1\n"
     "from visway.planning.planner import plan, PlannerOptions\n"
@@ -20,9 +18,7 @@ SCRIPT = (
 
 
 def _run(env: dict[str, str]) -> None:
-    subprocess.run(
-        [sys.executable, "-c", SCRIPT.format(root=str(ROOT))], check=True, env=env, cwd=ROOT
-    )
+    subprocess.run([sys.executable, "-c", SCRIPT], check=True, env=env, cwd=ROOT)
 
 
 def test_cold_start_warm_cache(benchmark):

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from benchmarks.baselines import peer_ik, peer_ik_solver
-from benchmarks.conftest import tag
+from benchmarks.common import tag
 from visway.kinematics.ik_a465 import a465_ik
 
 CASE = "A465 IK, one pose, all solutions"

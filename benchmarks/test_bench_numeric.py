@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmarks.conftest import tag
+from benchmarks.common import tag
 from visway.kinematics.ik_a465 import a465_ik
 from visway.kinematics.robot import Robot
 from visway.trajectory import CartesianLinearInterpolator

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from benchmarks.baselines import naive_plan_1, naive_plan_2, peer_ik_solver, peer_plan_1
-from benchmarks.conftest import tag
+from benchmarks.common import tag
 from visway.planning.planner import PlannerOptions, plan
 from visway.planning.selection import evaluate_candidates
 from visway.trajectory import make_interpolator

@@ -7,8 +7,7 @@ import pytest
 
 from benchmarks import kernels_v0
 from benchmarks.baselines import naive_margins
-from benchmarks.common import _orbit_task, boxes_target, samples
-from benchmarks.conftest import tag
+from benchmarks.common import _orbit_task, boxes_target, samples, tag
 from visway import _kernels
 from visway.kinematics.robot import Robot
 

@@ -43,7 +43,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -51,8 +50,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from visway.cli.report import candidate_table
 from visway.errors import NoVisiblePlanError, VisWayError

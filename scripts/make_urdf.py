@@ -8,12 +8,10 @@ The fixed ``flange`` link is DH frame 6. Run: ``python scripts/make_urdf.py``.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from visway.kinematics.dh import A465_DH
 
 LIMITS_DEG = [175.0, 90.0, 110.0, 180.0, 105.0, 180.0]

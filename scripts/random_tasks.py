@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import collections
-import sys
 import time
 import traceback
 from pathlib import Path
@@ -17,14 +16,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-
-from conftest import random_task  # noqa: E402
-
 from visway.errors import VisWayError  # noqa: E402
 from visway.kinematics.robot import Robot  # noqa: E402
 from visway.planning.planner import plan  # noqa: E402
 from visway.planning.verify import verify_motion  # noqa: E402
+from visway.testing import random_task  # noqa: E402
 from visway.trajectory import make_interpolator  # noqa: E402
 
 ROBOT = Robot.a465()

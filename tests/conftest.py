@@ -1,106 +1,12 @@
-"""Shared fixtures: a hand-made task on the A465 that needs waypoints, and builders."""
+"""Shared fixtures; the builders live in :mod:`visway.testing`."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
-from visway.geometry import inverse
 from visway.kinematics.robot import Robot
 from visway.planning.task import Task
-from visway.vision.camera import xc_hr70
-from visway.vision.target import Box, Target
-
-
-def look_at(camera_position, target, roll_deg: float = 0.0, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """Camera pose (4, 4) at ``camera_position`` with its z axis towards ``target``."""
-    z = np.asarray(target, float) - np.asarray(camera_position, float)
-    z /= np.linalg.norm(z)
-    x = np.cross(z, up)
-    if np.linalg.norm(x) < 1e-6:
-        x = np.cross(z, (1.0, 0.0, 0.0))
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    c, s = np.cos(np.radians(roll_deg)), np.sin(np.radians(roll_deg))
-    rot = np.stack([x, y, z], 1) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-    out = np.eye(4)
-    out[:3, :3] = rot
-    out[:3, 3] = camera_position
-    return out
-
-
-def make_task(
-    q_initial_deg=(0, 30, 60, 0, 90, 0),
-    distance: float = 0.6,
-    offset=(-0.25, 0.4, 0.4),
-    roll_deg: float = 40.0,
-    focal_mm: float = 6.0,
-    interpolation: str = "joint_linear",
-    robot: Robot | None = None,
-) -> Task:
-    """A task whose object sits on the initial optical axis and whose goal orbits it."""
-    robot = robot or Robot.a465()
-    q0 = np.radians(q_initial_deg)
-    camera_in_base = robot.camera_pose(q0)
-    object_in_base = np.eye(4)
-    object_in_base[:3, 3] = camera_in_base[:3, 3] + camera_in_base[:3, 2] * distance
-    initial = inverse(camera_in_base) @ object_in_base
-    desired_camera = look_at(
-        object_in_base[:3, 3] + np.asarray(offset), object_in_base[:3, 3], roll_deg
-    )
-    desired = inverse(desired_camera) @ object_in_base
-    return Task(
-        robot, xc_hr70(focal_mm), Target.cube(0.2), q0, initial, desired, interpolation, "hand"
-    )
-
-
-def random_task(rng: np.random.Generator, robot: Robot, interpolations) -> Task:  # type: ignore[no-untyped-def]
-    """A random reachable task (tests/test_properties.py and scripts/random_tasks.py).
-
-    Random start joints; the goal camera stands where a random joint offset of the first
-    three joints puts it, aimed at the object (on the initial optical axis, 0.4-0.7 m away)
-    with a random roll; a random box (5-25 cm); a 3.5-8 mm lens; an interpolation drawn
-    from ``interpolations``.
-    """
-    q0 = np.radians(
-        [
-            rng.uniform(-60, 60),
-            rng.uniform(0, 50),
-            rng.uniform(30, 100),
-            rng.uniform(-60, 60),
-            rng.uniform(40, 100),
-            rng.uniform(-90, 90),
-        ]
-    )
-    delta = np.radians(np.concatenate([rng.uniform(-70, 70, 3), np.zeros(3)]))
-    q_goal = np.clip(q0 + delta, robot.limits.lower, robot.limits.upper)
-    camera0 = robot.camera_pose(q0)
-    object_in_base = np.eye(4)
-    object_in_base[:3, 3] = camera0[:3, 3] + camera0[:3, 2] * rng.uniform(0.4, 0.7)
-    desired_camera = look_at(
-        robot.camera_pose(q_goal)[:3, 3], object_in_base[:3, 3], rng.uniform(-90, 90)
-    )
-    size = rng.uniform(0.05, 0.25)
-    target = Target((Box(np.array([size, size * rng.uniform(0.5, 1.5), size])),))
-    return Task(
-        robot,
-        xc_hr70(rng.uniform(3.5, 8.0)),
-        target,
-        q0,
-        inverse(camera0) @ object_in_base,
-        inverse(desired_camera) @ object_in_base,
-        str(rng.choice(list(interpolations))),
-        "random",
-    )
-
-
-def make_plan_file(path):  # type: ignore[no-untyped-def]
-    """Plan :func:`make_task` and write its ``plan.json`` to ``path``."""
-    from visway.io.plan_file import write_plan
-    from visway.planning.planner import plan
-
-    task = make_task()
-    return write_plan(path, plan(task), task, force=True)
+from visway.testing import make_task
 
 
 @pytest.fixture(scope="session")

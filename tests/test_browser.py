@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import make_plan_file
 
 from visway.io.plan_file import load_plan_file
 from visway.preview import static_preview
+from visway.testing import make_plan_file
 
 CHROMIUM = Path("/usr/bin/chromium")
 WIDTH, HEIGHT = 1200, 900

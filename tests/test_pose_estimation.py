@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import look_at, make_task
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -32,6 +31,7 @@ from visway.io.image_points import (
 from visway.io.scenario import load_scenario, parse_scenario
 from visway.planning.planner import plan
 from visway.planning.task import Task
+from visway.testing import look_at, make_task
 from visway.vision.camera import Camera, xc_hr70
 from visway.vision.pose_estimation import (
     METHOD,

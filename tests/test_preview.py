@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import make_plan_file
 
 from visway.cli.main import main
 from visway.cli.preview import run_preview
@@ -28,6 +27,7 @@ from visway.preview import (
     static_preview,
     write_static_preview,
 )
+from visway.testing import make_plan_file
 from visway.vision.visibility import VisibilityChecker
 
 # --------------------------------------------------------------------------- helpers

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from conftest import random_task
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -11,6 +10,7 @@ from visway.errors import VisWayError
 from visway.kinematics.robot import Robot
 from visway.planning.planner import PlannerOptions, plan
 from visway.planning.verify import verify_motion
+from visway.testing import random_task
 from visway.trajectory import INTERPOLATION_NAMES, make_interpolator
 
 ROBOT = Robot.a465()

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import look_at
 
 from visway.errors import VisWayError
 from visway.geometry import inverse
 from visway.planning.planner import plan
 from visway.planning.task import Task
+from visway.testing import look_at
 from visway.vision.camera import xc_hr70
 from visway.vision.target import Target
 
