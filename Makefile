@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 
-.PHONY: demo test lint typecheck unit bench install install-test clean
+.PHONY: demo test lint typecheck unit quick bench install install-test clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,10 @@ unit: $(VENV)/.installed-test
 	$(VENV)/bin/pytest -q
 
 test: lint typecheck unit
+
+# The suite without the long property and fuzz runs (marker `slow`); `make test` runs all.
+quick: $(VENV)/.installed-test
+	$(VENV)/bin/pytest -q -m 'not slow'
 
 bench: | $(PY)
 	$(PIP) install --quiet -e '.[test,bench]'

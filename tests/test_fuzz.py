@@ -58,6 +58,7 @@ def _set(doc: Any, path: tuple[Any, ...], value: Any) -> Any:
     return doc
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_scenario_fuzz(data: st.DataObject) -> None:
@@ -79,6 +80,7 @@ def plan_text(tmp_path_factory: pytest.TempPathFactory) -> str:
     return path.read_text()
 
 
+@pytest.mark.slow
 @settings(
     max_examples=200,
     deadline=None,
@@ -97,6 +99,7 @@ def test_plan_file_fuzz(plan_text: str, tmp_path: Path, data: st.DataObject) -> 
         load_plan_file(file)
 
 
+@pytest.mark.slow
 @settings(
     max_examples=60,
     deadline=None,
@@ -115,6 +118,7 @@ def test_truncated_files(plan_text: str, tmp_path: Path, cut: float) -> None:
             loader(path)  # type: ignore[operator]
 
 
+@pytest.mark.slow
 @settings(
     max_examples=80,
     deadline=None,

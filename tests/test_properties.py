@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -20,6 +21,7 @@ OUTCOMES: dict[str, int] = {}
 TEST_INTERPOLATIONS = ("joint_linear", "joint_linear", "lspb", "quintic", "hermite")
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_tasks_plan_verified_or_fail_typed(data: st.DataObject) -> None:
