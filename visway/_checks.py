@@ -13,7 +13,7 @@ import numpy as np
 
 from visway.errors import InvalidInputError
 
-__all__ = ["integer_at_least", "positive_number"]
+__all__ = ["integer_at_least", "number_in_range", "positive_number"]
 
 
 def positive_number(value: Any, name: str) -> float:
@@ -43,6 +43,39 @@ def positive_number(value: Any, name: str) -> float:
             f"{name} must be finite and > 0, got {value!r}", received=value, expected="> 0"
         )
     return out
+
+
+def number_in_range(value: Any, low: float, high: float, name: str, unit: str = "") -> float:
+    """``value`` as a finite float in ``[low, high]`` (a plausible range for it).
+
+    Args:
+        value: The value received.
+        low: Smallest accepted value.
+        high: Largest accepted value.
+        name: How the message names it.
+        unit: Unit shown in the message (e.g. ``"fps"``, ``"px"``).
+
+    Raises:
+        InvalidInputError: Not a number, not finite, or outside the range.
+    """
+    out = math.nan if isinstance(value, bool) else _as_float(value, name)
+    if not (math.isfinite(out) and low <= out <= high):
+        u = f" {unit}" if unit else ""
+        raise InvalidInputError(
+            f"{name} must be between {low:g} and {high:g}{u}, got {value!r}",
+            received=value,
+            expected=f"[{low:g}, {high:g}]{u}",
+        )
+    return out
+
+
+def _as_float(value: Any, name: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"{name} must be a number, got {value!r}", received=value, expected="number"
+        ) from exc
 
 
 def integer_at_least(value: Any, minimum: int, name: str) -> int:

@@ -1069,3 +1069,124 @@ def ik_distinct_rows(q, revolute, tol):
             kept[count] = s
             count += 1
     return kept[:count].copy()
+
+
+# ----------------------------------------------------------------------------- margin bounds
+# A lower bound on the margin between two joint samples (see visway.vision.margin_bound): first
+# the geometry of each sample (margin, and per vertex its depth, border distances, pixel scales
+# and distances to the joint origins and axes), computed once per sample, then the bound over
+# each interval from each of its two ends.
+@njit(cache=True)
+def margin_geometry(
+    placements, axes, types, tip, q, points, fx, fy, cx, cy, width, height, margin, near
+):
+    """Per sample (K, 1 + 5P + 2Pn) the geometry of the margin bound.
+
+    Column 0: the margin [px]. Then per vertex (P,) each: depth Z [m]; distance to the nearer
+    vertical border ``min(u - m, W - m - u)`` [px]; to the nearer horizontal one [px]; pixel
+    scales ``fx sqrt(X^2 + Z^2)`` and ``fy sqrt(Y^2 + Z^2)`` [px m]. Then (P, n): distance of
+    each vertex to each joint origin [m]; to each joint axis [m].
+    """
+    K = q.shape[0]
+    n = placements.shape[0]
+    P = points.shape[0]
+    out = np.empty((K, 1 + 5 * P + 2 * P * n))
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    tmp = np.empty((3, 3))
+    frames_R = np.empty((n, 3, 3))
+    frames_p = np.empty((n, 3))
+    z_axis = np.empty((n, 3))
+    for k in range(K):
+        _camera_pose(placements, axes, types, tip, q[k], R, p, tmp, frames_R, frames_p)
+        out[k, 0] = _sample_margin(R, p, points, fx, fy, cx, cy, width, height, margin, near)
+        for j in range(n):
+            for r in range(3):
+                z_axis[j, r] = (
+                    frames_R[j, r, 0] * axes[j, 0]
+                    + frames_R[j, r, 1] * axes[j, 1]
+                    + frames_R[j, r, 2] * axes[j, 2]
+                )
+        for a in range(P):
+            dx = points[a, 0] - p[0]
+            dy = points[a, 1] - p[1]
+            dz = points[a, 2] - p[2]
+            X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
+            Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
+            Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+            u = fx * X / Z + cx
+            v = fy * Y / Z + cy
+            out[k, 1 + a] = Z
+            out[k, 1 + P + a] = min(u - margin, width - margin - u)
+            out[k, 1 + 2 * P + a] = min(v - margin, height - margin - v)
+            out[k, 1 + 3 * P + a] = fx * math.sqrt(X * X + Z * Z)
+            out[k, 1 + 4 * P + a] = fy * math.sqrt(Y * Y + Z * Z)
+            base = 1 + 5 * P + a * n
+            for j in range(n):
+                ex = points[a, 0] - frames_p[j, 0]
+                ey = points[a, 1] - frames_p[j, 1]
+                ez = points[a, 2] - frames_p[j, 2]
+                out[k, base + j] = math.sqrt(ex * ex + ey * ey + ez * ez)
+                cx_ = ey * z_axis[j, 2] - ez * z_axis[j, 1]
+                cy_ = ez * z_axis[j, 0] - ex * z_axis[j, 2]
+                cz_ = ex * z_axis[j, 1] - ey * z_axis[j, 0]
+                out[k, base + P * n + j] = math.sqrt(cx_ * cx_ + cy_ * cy_ + cz_ * cz_)
+    return out
+
+
+@njit(cache=True)
+def margin_lower(geometry, q, order, types, coupling, near):
+    """Lower bound [px] on the margin over each interval (K - 1, 2), from each end.
+
+    The samples are the rows ``order`` of ``geometry`` and ``q``, in time order.
+    ``out[k, 0]`` from sample k, ``out[k, 1]`` from sample k + 1. Valid when every joint
+    moves monotonically between the samples: a vertex moves in the camera frame by at most
+    ``d = sum_j |dq_j| rho_j``, ``rho_j = r_j + s_j + (|P - o_j| + s_j) A_j`` (revolute; 1 for
+    prismatic) with ``s_j = sum_{i<j} |dq_i| coupling[i, j]`` and ``A_j = sum_{i<j} |dq_i|``;
+    its u by at most ``scale_u d / (Z (Z - d))`` (likewise v); ``-inf`` when ``Z - d <= near``.
+    """
+    K = order.shape[0]
+    n = q.shape[1]
+    P = (geometry.shape[1] - 1) // (5 + 2 * n)
+    out = np.empty((max(K - 1, 0), 2))
+    delta = np.empty(n)
+    shift = np.empty(n)
+    turn = np.empty(n)
+    for k in range(K - 1):
+        a0 = order[k]
+        a1 = order[k + 1]
+        for j in range(n):
+            delta[j] = abs(q[a1, j] - q[a0, j])
+        for j in range(n):
+            s = 0.0
+            t = 0.0
+            for i in range(j):
+                s += delta[i] * coupling[i, j]
+                t += delta[i]
+            shift[j] = s
+            turn[j] = t
+        for side in range(2):
+            g = geometry[a1 if side == 1 else a0]
+            low = np.inf
+            for a in range(P):
+                base = 1 + 5 * P + a * n
+                d = 0.0
+                for j in range(n):
+                    if types[j] == 1:
+                        d += delta[j]
+                    else:
+                        d += delta[j] * (
+                            g[base + P * n + j] + shift[j] + (g[base + j] + shift[j]) * turn[j]
+                        )
+                Z = g[1 + a]
+                if Z - d <= near:
+                    low = -np.inf
+                    break
+                w = d / (Z * (Z - d))
+                m = min(
+                    g[1 + P + a] - g[1 + 3 * P + a] * w, g[1 + 2 * P + a] - g[1 + 4 * P + a] * w
+                )
+                if m < low:
+                    low = m
+            out[k, side] = low
+    return out

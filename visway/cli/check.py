@@ -6,16 +6,27 @@ from pathlib import Path
 
 from visway.io.plan_check import check_plan
 from visway.io.plan_file import load_plan_file
+from visway.planning.motion_check import MotionCheckOptions
 
 __all__ = ["run_check"]
 
 
-def run_check(path: Path, factor: float) -> int:
+def run_check(path: Path, factor: float, tolerance_px: float = 0.5) -> int:
     """CLI body of ``visway check``; returns the exit code."""
+    motion = MotionCheckOptions(tolerance_px=tolerance_px)
     doc = load_plan_file(path)
-    result = check_plan(doc, factor)
-    v = result.verification
+    result = check_plan(doc, factor, motion)
+    v, m = result.verification, result.margin
     print(f"{path}: {doc.interpolation}, {doc.waypoints.shape[0]} waypoints")
+    how = "proven lower bound" if m.proven else "refined sampling estimate"
+    print(
+        f"  margin over the whole motion: {m.min_margin_px:.2f} px at t = {m.worst_time_s:.3f} s "
+        f"({how}, {m.instants} instants, tolerance {m.tolerance_px:g} px)"
+    )
+    claim = doc.raw.get("min_margin_px")
+    if isinstance(claim, int | float):
+        verdict = "ok" if result.margin_claim_holds else "OVERSTATED"
+        print(f"  file claims min margin {claim:.2f} px: {verdict}")
     print(f"  re-sampled at {v.factor:g}x the frame rate: {v.samples} samples")
     print(f"  min margin {v.min_margin_px:.2f} px at t = {v.worst_time_s:.3f} s (worst sample)")
     print(

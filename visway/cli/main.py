@@ -53,7 +53,14 @@ def _parser() -> argparse.ArgumentParser:
         "--factor",
         type=float,
         default=10.0,
-        help="sampling rate as a multiple of the camera frame rate",
+        help="sampled re-check rate as a multiple of the camera frame rate (1 to 10,000)",
+    )
+    check.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.5,
+        metavar="PX",
+        help="tolerance of the margin over the whole motion [px] (0.01 to 50)",
     )
     preview = sub.add_parser(
         "preview",
@@ -113,7 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "check":
             from visway.cli.check import run_check
 
-            return run_check(args.plan, args.factor)
+            return run_check(args.plan, args.factor, args.tolerance)
         if args.command == "preview":
             from visway.cli.preview import run_preview
 

@@ -40,13 +40,21 @@ def candidate_table(candidates: tuple[Candidate, ...], chosen: int | None = None
     return "\n".join(lines)
 
 
+def _how(plan: Plan) -> str:
+    m = plan.margin
+    if m is None:
+        return " (at the frames)"
+    how = "proven for every instant" if m.proven else "refined sampling estimate"
+    return f" over the whole motion ({how}; {m.instants} instants, tolerance {m.tolerance_px:g} px)"
+
+
 def plan_summary(plan: Plan) -> str:
     """A few lines describing the chosen motion."""
     lines = [
         f"plan '{plan.task_name}': {plan.interpolation}, {plan.waypoint_count} waypoints, "
         f"{plan.trajectory.q.shape[0]} samples over {plan.trajectory.duration:.2f} s",
         f"  visible: {'yes' if plan.visible else 'no'}, min margin "
-        f"{_fmt(plan.min_margin_px, '.1f')} px",
+        f"{_fmt(plan.min_margin_px, '.1f')} px{_how(plan)}",
     ]
     if plan.ibvs is not None:
         ib = plan.ibvs

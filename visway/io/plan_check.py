@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from visway.io.plan_file import PlanDocument
+from visway.planning.motion_check import MotionCheckOptions, MotionMargin, motion_margin
 from visway.planning.results import Verification
 from visway.planning.verify import verify_motion
 from visway.trajectory import make_interpolator
+from visway.vision.margin_bound import ReferenceBounds
 
 __all__ = ["CheckResult", "check_plan"]
 
@@ -19,24 +22,55 @@ class CheckResult:
     """Outcome of ``visway check``.
 
     Attributes:
-        verification: The re-check at the requested factor.
+        verification: The re-check at the requested factor (samples, limits, velocities).
+        margin: The margin over the whole motion, established with the plain reference
+            path (Pinocchio + NumPy), not the kernel.
         samples_match: The file's samples equal the re-created trajectory at 1x.
         claimed_visible: What the file says.
-        passed: The re-check passed, the samples match and the claim holds.
+        margin_claim_holds: The file's ``min_margin_px`` is not above the established
+            margin by more than the tolerance (a file may not overstate its margin).
+        passed: Everything above holds and the motion is visible at every instant.
     """
 
     verification: Verification
+    margin: MotionMargin
     samples_match: bool
     claimed_visible: bool
+    margin_claim_holds: bool
     passed: bool
 
 
-def check_plan(doc: PlanDocument, factor: float = 10.0) -> CheckResult:
-    """Re-create the motion from the waypoints and re-check it with the reference path."""
-    interpolator = make_interpolator(doc.interpolation, doc.robot)
+def check_plan(
+    doc: PlanDocument, factor: float = 10.0, motion: MotionCheckOptions | None = None
+) -> CheckResult:
+    """Re-create the motion from the waypoints and re-check it with the reference path.
+
+    Args:
+        doc: The plan file read back.
+        factor: Sampling rate of the sampled re-check, a multiple of the frame rate.
+        motion: Settings of the continuous-motion margin (default tolerance 0.5 px).
+
+    Returns:
+        The check; ``passed`` only if the motion keeps the target in view at every instant.
+    """
+    interpolator = make_interpolator(doc.interpolation, doc.robot, doc.joint_order)
     points = doc.target.vertices_in(doc.object_in_base)
     verification = verify_motion(doc.robot, doc.camera, points, interpolator, doc.waypoints, factor)
+    margin = motion_margin(
+        ReferenceBounds(doc.robot, doc.camera, points),
+        interpolator,
+        doc.waypoints,
+        doc.robot.limits,
+        doc.camera.fps,
+        motion,
+    )
     traj = interpolator.sample(doc.waypoints, doc.robot.limits, doc.camera.fps)
     match = traj.q.shape == doc.q.shape and bool(np.allclose(traj.q, doc.q, atol=1e-9))
-    passed = verification.passed and match and doc.visible
-    return CheckResult(verification, match, doc.visible, passed)
+    claim = doc.raw.get("min_margin_px")
+    holds = not (
+        isinstance(claim, int | float)
+        and math.isfinite(margin.min_margin_px)
+        and claim > margin.min_margin_px + 2.0 * margin.tolerance_px
+    )
+    passed = verification.passed and margin.visible and match and doc.visible and holds
+    return CheckResult(verification, margin, match, doc.visible, holds, passed)

@@ -57,6 +57,14 @@ def robot_source(robot: Robot) -> str:
     return "urdf"
 
 
+def _joint_order(task: Task) -> list[int] | None:
+    """The joint order of a ``joint_sequential`` task, 1-based as in scenario files."""
+    if task.interpolation != "joint_sequential":
+        return None
+    order = task.joint_order if task.joint_order is not None else range(task.robot.dof)
+    return [int(i) + 1 for i in order]
+
+
 def plan_to_dict(
     plan: Plan, task: Task, *, pose_estimation: ViewEstimates | None = None
 ) -> dict[str, Any]:
@@ -107,6 +115,7 @@ def plan_to_dict(
             ],
         },
         "interpolation": plan.interpolation,
+        "joint_order": _joint_order(task),
         "q_initial": task.q_initial.tolist(),
         "waypoints": plan.waypoints.tolist(),
         "samples": {"t": plan.trajectory.t.tolist(), "q": plan.trajectory.q.tolist()},
@@ -128,6 +137,8 @@ def plan_to_dict(
         "visible": plan.visible,
         "min_margin_px": _num(plan.min_margin_px),
     }
+    if plan.margin is not None:
+        doc["margin"] = plan.margin.to_dict()
     if plan.ibvs is not None:
         ib = plan.ibvs
         doc["ibvs"] = {

@@ -35,6 +35,8 @@ KNOWN_KEYS: dict[str, tuple[str, ...]] = {
         "format",
         "ibvs",
         "interpolation",
+        "joint_order",
+        "margin",
         "min_margin_px",
         "pose_estimation",
         "q_initial",
@@ -50,6 +52,15 @@ KNOWN_KEYS: dict[str, tuple[str, ...]] = {
     "camera": ("cx", "cy", "fps", "fx", "fy", "height", "margin_px", "near_m", "width"),
     "target": ("boxes", "object_in_base"),
     "samples": ("q", "t"),
+    "margin": (
+        "checked_min_margin_px",
+        "instants",
+        "method",
+        "min_margin_px",
+        "proven",
+        "tolerance_px",
+        "worst_time_s",
+    ),
     "target.boxes[]": ("center_in_object", "size"),
 }
 
@@ -88,6 +99,8 @@ class PlanDocument:
         q: (N, n) samples [rad].
         visible: What the file claims.
         raw: The parsed JSON.
+        joint_order: For ``joint_sequential``: the order the joints move in (0-based;
+            stored 1-based in the file), or None for ``1, 2, ..., n``.
     """
 
     robot: Robot
@@ -100,6 +113,7 @@ class PlanDocument:
     q: FloatArray = field(repr=False)
     visible: bool
     raw: dict[str, Any] = field(repr=False)
+    joint_order: tuple[int, ...] | None = None
 
 
 def _array(value: Any, key: str, ndim: int) -> FloatArray:
@@ -261,5 +275,34 @@ def _parse(raw: dict[str, Any]) -> PlanDocument:
     if not isinstance(visible, bool):
         raise PlanFileError("visible: must be true or false", received=visible, expected="boolean")
     return PlanDocument(
-        robot, camera, target, object_in_base, interpolation, waypoints, t, q, visible, raw
+        robot,
+        camera,
+        target,
+        object_in_base,
+        interpolation,
+        waypoints,
+        t,
+        q,
+        visible,
+        raw,
+        _joint_order(raw.get("joint_order"), interpolation, robot.dof),
     )
+
+
+def _joint_order(value: Any, interpolation: str, dof: int) -> tuple[int, ...] | None:
+    """The file's 1-based ``joint_order`` as a 0-based tuple (checked)."""
+    if value is None:
+        return None
+    expected = f"a permutation of 1..{dof}"
+    if (
+        interpolation != "joint_sequential"
+        or not isinstance(value, list)
+        or not all(isinstance(i, int) and not isinstance(i, bool) for i in value)
+        or sorted(value) != list(range(1, dof + 1))
+    ):
+        raise PlanFileError(
+            f"joint_order: must be {expected} with joint_sequential, got {value!r}",
+            received=value,
+            expected=expected,
+        )
+    return tuple(i - 1 for i in value)

@@ -250,6 +250,33 @@ def _target(fields: Fields) -> Target:
     return Target(tuple(boxes))
 
 
+def _joint_order(fields: Fields, interpolation: str, dof: int) -> tuple[int, ...] | None:
+    """``[planner] joint_order``: 1-based joint numbers in the order they move."""
+    if not fields.has("joint_order"):
+        return None
+    raw = fields.raw("joint_order")
+    expected = f"a permutation of 1..{dof}"
+    if interpolation != "joint_sequential":
+        raise ScenarioError(
+            f"applies to interpolation 'joint_sequential' only, not {interpolation!r}",
+            key=fields.key("joint_order"),
+            received=raw,
+            expected="joint_sequential",
+        )
+    if (
+        not isinstance(raw, list)
+        or not all(isinstance(i, int) and not isinstance(i, bool) for i in raw)
+        or sorted(raw) != list(range(1, dof + 1))
+    ):
+        raise ScenarioError(
+            f"must be {expected} (joint numbers in the order they move), got {raw!r}",
+            key=fields.key("joint_order"),
+            received=raw,
+            expected=expected,
+        )
+    return tuple(int(i) - 1 for i in raw)
+
+
 def parse_scenario(
     document: Any,
     base_dir: Path | None = None,
@@ -289,13 +316,15 @@ def parse_scenario(
     )
     target = _target(target_fields)
     interpolation = "joint_linear"
+    joint_order: tuple[int, ...] | None = None
     if planner_fields is not None:
         interpolation = planner_fields.string(
             "interpolation", "joint_linear", choices=INTERPOLATION_NAMES
         )
+        joint_order = _joint_order(planner_fields, interpolation, robot.dof)
         planner_fields.done()
     root.done()
-    task = Task(robot, camera, target, q0, initial, desired, interpolation, name)
+    task = Task(robot, camera, target, q0, initial, desired, interpolation, name, joint_order)
     return Scenario(task, source, description, estimates)
 
 

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from visway.typing import FloatArray, IntArray
 
-__all__ = ["JOINT_PRISMATIC", "JOINT_REVOLUTE", "KinematicChain"]
+__all__ = ["JOINT_PRISMATIC", "JOINT_REVOLUTE", "KinematicChain", "axis_coupling"]
 
 #: ``KinematicChain.joint_types`` value of a revolute joint.
 JOINT_REVOLUTE = 0
@@ -34,3 +36,36 @@ class KinematicChain:
     axes: FloatArray = field(repr=False)
     joint_types: IntArray = field(repr=False)
     tip: FloatArray = field(repr=False)
+
+
+def axis_coupling(chain: KinematicChain, lower: FloatArray, upper: FloatArray) -> FloatArray:
+    """Bounds on how fast each joint moves the axes of the joints after it.
+
+    ``out[i, j]`` (``i < j``) bounds the speed of joint ``j``'s origin per unit speed of
+    joint ``i`` in any configuration within the limits: 1 for a prismatic joint ``i``;
+    otherwise the distance of ``o_j`` from ``o_i``, at most the sum of the placement offsets
+    between them plus the largest travel of any prismatic joint in between. Zero on and
+    below the diagonal.
+
+    Args:
+        chain: The chain.
+        lower: (n,) lower position limits [rad or m].
+        upper: (n,) upper position limits [rad or m].
+
+    Returns:
+        (n, n) coupling [m/rad, or 1 for prismatic rows].
+    """
+    n = chain.placements.shape[0]
+    offsets = np.linalg.norm(chain.placements[:, :3, 3], axis=1)
+    prismatic = chain.joint_types == JOINT_PRISMATIC
+    travel = np.where(prismatic, np.maximum(np.abs(lower), np.abs(upper)), 0.0)
+    out = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            out[i, j] = (
+                1.0
+                if prismatic[i]
+                else float(offsets[i + 1 : j + 1].sum() + travel[i + 1 : j].sum())
+            )
+    out.setflags(write=False)
+    return out

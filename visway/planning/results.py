@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from visway.planning.motion_check import MotionMargin
 from visway.trajectory import Trajectory
 from visway.typing import FloatArray
 
@@ -102,11 +103,13 @@ class Plan:
         trajectory: The motion sampled at the camera frame rate.
         candidates: Verdict for every IK solution of the goal.
         chosen_index: Candidate used as the goal.
-        visible: The target stays in view at every sample.
-        min_margin_px: Smallest margin along the motion [px].
+        visible: The target stays in view at every instant of the motion.
+        min_margin_px: Smallest margin over the whole motion [px], as established by
+            ``margin`` (a proven lower bound for the joint-space interpolations).
         object_in_base: (4, 4) object pose in the base frame.
         ibvs: Summary of the virtual IBVS run, when waypoints were needed.
         verification: Re-check at a higher rate, when run.
+        margin: How the margin over the whole motion was established.
     """
 
     task_name: str
@@ -121,6 +124,7 @@ class Plan:
     ibvs: IbvsSummary | None = None
     verification: Verification | None = None
     extra: dict[str, Any] = field(default_factory=dict, repr=False)
+    margin: MotionMargin | None = None
 
     @property
     def waypoint_count(self) -> int:

@@ -11,7 +11,7 @@ from visway.errors import InvalidInputError, TargetNotVisibleError
 from visway.geometry import as_transform
 from visway.kinematics.robot import Robot
 from visway.planning.posechain import PoseChain
-from visway.trajectory import make_interpolator
+from visway.trajectory import Interpolator, JointSequentialInterpolator, make_interpolator
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.target import Target
@@ -45,6 +45,8 @@ class Task:
         interpolation: Name of the controller's interpolation (see
             :data:`visway.trajectory.INTERPOLATION_NAMES`).
         name: A label for reports.
+        joint_order: For ``joint_sequential``: the order in which the joints move (0-based
+            permutation of ``0..n-1``); ``None`` for ``0, 1, ..., n-1``. Controllers differ.
 
     Raises:
         InvalidInputError: Bad shapes, values or interpolation name.
@@ -60,6 +62,7 @@ class Task:
     object_in_camera_desired: FloatArray = field(repr=False)
     interpolation: str = "joint_linear"
     name: str = "task"
+    joint_order: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         for attr, kind in (("robot", Robot), ("camera", Camera), ("target", Target)):
@@ -78,7 +81,9 @@ class Task:
             pose = as_transform(getattr(self, attr), attr)
             pose.setflags(write=False)
             object.__setattr__(self, attr, pose)
-        make_interpolator(self.interpolation, self.robot)  # validates the name
+        if self.joint_order is not None:
+            object.__setattr__(self, "joint_order", tuple(self.joint_order))
+        self.interpolator()  # validates the name and the joint order
         for label, attr in (
             ("initial", "object_in_camera_initial"),
             ("desired", "object_in_camera_desired"),
@@ -92,6 +97,17 @@ class Task:
                     received={"view": label, "margin_px": margin},
                     expected="margin >= 0 px",
                 )
+
+    def interpolator(self) -> Interpolator:
+        """The controller's interpolation of this task (built once)."""
+        return self._interpolator
+
+    @cached_property
+    def _interpolator(self) -> Interpolator:
+        interpolator = make_interpolator(self.interpolation, self.robot, self.joint_order)
+        if isinstance(interpolator, JointSequentialInterpolator):
+            interpolator.order_for(self.robot.dof)  # the order fits the arm
+        return interpolator
 
     def pose_chain(self) -> PoseChain:
         """Eqs. (1)-(5) for this task (computed once)."""

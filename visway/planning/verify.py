@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from visway.errors import InvalidInputError
+from visway._checks import number_in_range
 from visway.kinematics.robot import Robot
 from visway.planning.results import Verification
 from visway.trajectory import Interpolator
@@ -38,18 +38,15 @@ def verify_motion(
         points_in_base: (P, 3) target vertices in the base frame [m].
         interpolator: The controller's interpolation.
         waypoints: (M, n) joints [rad].
-        factor: Sampling rate multiple of ``camera.fps`` (>= 1).
+        factor: Sampling rate multiple of ``camera.fps`` (1 to 10,000).
 
     Returns:
         The verification record.
 
     Raises:
-        InvalidInputError: ``factor`` is not a finite number >= 1.
+        InvalidInputError: ``factor`` is not a number from 1 to 10,000.
     """
-    if not (np.isfinite(factor) and factor >= 1.0):
-        raise InvalidInputError(
-            f"verification factor must be >= 1, got {factor!r}", received=factor, expected=">= 1"
-        )
+    factor = number_in_range(factor, 1.0, 10_000.0, "verification factor")
     traj = interpolator.sample(
         np.asarray(waypoints, dtype=np.float64), robot.limits, camera.fps * factor
     )

@@ -22,12 +22,13 @@ from visway.errors import (
 )
 from visway.kinematics.robot import Robot
 from visway.planning.ibvs import IbvsOptions, IbvsResult, desired_normalised_points, run_ibvs
+from visway.planning.motion_check import MotionCheckOptions, MotionMargin, motion_margin
 from visway.planning.results import Candidate, IbvsSummary, Plan
 from visway.planning.task import Task
 from visway.planning.verify import verify_motion
 from visway.trajectory import Interpolator, Trajectory
 from visway.typing import FloatArray
-from visway.vision.visibility import VisibilityChecker, VisibilityReport
+from visway.vision.visibility import VisibilityChecker
 
 __all__ = [
     "WAYPOINT_RULES",
@@ -147,11 +148,6 @@ def _segments_with(traj: Trajectory, bad_samples: NDArray[np.bool_]) -> list[int
     return sorted({int(j) for j in np.clip(segments, 0, len(idx) - 2)})
 
 
-def _segment_failures(traj: Trajectory, report: VisibilityReport) -> list[int]:
-    """Segments with a sample that loses the target."""
-    return _segments_with(traj, ~(report.margins_px >= 0))
-
-
 def _segments_out_of_limits(traj: Trajectory, robot: Robot) -> list[int]:
     """Segments with a sample outside the joint position limits."""
     lim = robot.limits
@@ -167,8 +163,13 @@ def plan_with_waypoints(
     checker: VisibilityChecker,
     verify_factor: float | None,
     options: WaypointOptions | None = None,
+    motion: MotionCheckOptions | None = None,
 ) -> Plan:
     """Find sparse waypoints on a virtual IBVS path that keep the target in view.
+
+    A segment is accepted only when the margin over its whole motion is ``>= 0``
+    (:func:`visway.planning.motion_check.motion_margin`), the same criterion as a direct
+    motion's.
 
     Args:
         task: The task.
@@ -177,6 +178,7 @@ def plan_with_waypoints(
         checker: Visibility checker of the task.
         verify_factor: Re-check factor for the final motion (None skips it).
         options: Recursion settings.
+        motion: Settings of the continuous-motion margin.
 
     Returns:
         The plan (``plan.visible`` True, ``plan.ibvs`` filled).
@@ -186,6 +188,7 @@ def plan_with_waypoints(
             recursion hit its depth limit; ``partial`` holds what was reached.
     """
     opts = options or WaypointOptions()
+    motion = motion or MotionCheckOptions()
     robot, camera = task.robot, task.camera
     chain = task.pose_chain()
     target_xy = desired_normalised_points(camera, task.target, task.object_in_camera_desired)
@@ -232,22 +235,26 @@ def plan_with_waypoints(
         waypoints = path[indices]
         try:
             traj = interpolator.sample(waypoints, robot.limits, camera.fps)
-            # judge segments on the dense grid the final re-check uses
+            margin = motion_margin(
+                checker, interpolator, waypoints, robot.limits, camera.fps, motion
+            )
+            failing = margin.failing_segments()
+            if not margin.complete and not failing:
+                failing = list(range(len(indices) - 1))
+            # joint limits between waypoints on the grid the final re-check uses
             dense = interpolator.sample(waypoints, robot.limits, check_fps)
-            report = checker.report(traj.q)
-            failing = _segment_failures(dense, checker.report(dense.q))
             if not robot.limits.within(dense.q):
                 failing = sorted(set(failing) | set(_segments_out_of_limits(dense, robot)))
         except InterpolationError as exc:
             # split only the segment the interpolator could not produce, when it says which
             last_error = exc
             segment = exc.received.get("segment") if isinstance(exc.received, dict) else None
-            traj, report = None, None
+            traj, margin = None, None
             if isinstance(segment, int) and 0 <= segment < len(indices) - 1:
                 failing = [segment]
             else:
                 failing = list(range(len(indices) - 1))
-        if traj is not None and report is not None and not failing:
+        if traj is not None and margin is not None and not failing:
             return _finish(
                 task,
                 candidates,
@@ -258,7 +265,7 @@ def plan_with_waypoints(
                 goal,
                 waypoints,
                 traj,
-                report,
+                margin,
             )
         if _depth == opts.max_depth:
             break
@@ -297,7 +304,7 @@ def _finish(
     goal: Candidate,
     waypoints: FloatArray,
     traj: Trajectory,
-    report: VisibilityReport,
+    margin: MotionMargin,
 ) -> Plan:
     robot = task.robot
     for q in waypoints:
@@ -334,8 +341,9 @@ def _finish(
         candidates=candidates,
         chosen_index=goal.index,
         visible=True,
-        min_margin_px=report.min_margin_px,
+        min_margin_px=margin.min_margin_px,
         object_in_base=checker.object_in_base,
         ibvs=summary,
         verification=verification,
+        margin=margin,
     )

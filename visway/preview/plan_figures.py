@@ -10,7 +10,6 @@ from visway.planning.results import Candidate, Plan
 from visway.planning.selection import simulate_segment
 from visway.planning.task import Task
 from visway.preview.figures import save_image_trajectories
-from visway.trajectory import make_interpolator
 
 __all__ = ["candidate_figure", "waypoint_figures"]
 
@@ -20,7 +19,7 @@ def candidate_figure(
 ) -> Path:
     """The paper's Fig. 3: image trajectories of every in-limit candidate (2 x 2 grid)."""
     checker = task.checker()
-    interpolator = make_interpolator(task.interpolation, task.robot)
+    interpolator = task.interpolator()
     cands = result.candidates if result is not None else (candidates or ())
     panels = []
     for c in cands:
@@ -48,7 +47,7 @@ def waypoint_figures(task: Task, result: Plan, out: Path) -> list[Path]:
     if ibvs is None or ibvs.path is None:
         return []
     checker = task.checker()
-    interpolator = make_interpolator(task.interpolation, task.robot)
+    interpolator = task.interpolator()
     camera = task.camera
     direct = simulate_segment(
         interpolator, np.stack([task.q_initial, result.chosen.q]), task.robot.limits, camera.fps

@@ -88,7 +88,12 @@ class JointSequentialInterpolator(PiecewiseInterpolator):
             )
         self.order = ints
 
-    def _order_for(self, dof: int) -> IntArray:
+    def order_for(self, dof: int) -> IntArray:
+        """The joint order (0-based, (dof,)) for an arm of ``dof`` joints.
+
+        Raises:
+            InvalidInputError: The order given at construction has another length.
+        """
         if self.order is None:
             return np.arange(dof, dtype=np.int64)
         if len(self.order) != dof:
@@ -101,7 +106,7 @@ class JointSequentialInterpolator(PiecewiseInterpolator):
 
     def plan(self, waypoints: FloatArray, limits: JointLimits) -> SequentialSegmentPlan:
         """Per-joint move windows in each segment; see :class:`SequentialSegmentPlan`."""
-        order = self._order_for(waypoints.shape[1])
+        order = self.order_for(waypoints.shape[1])
         move = np.abs(np.diff(waypoints, axis=0)) / limits.velocity  # (M-1, n)
         end_ordered = np.cumsum(move[:, order], axis=1)
         start_ordered = np.zeros_like(end_ordered)

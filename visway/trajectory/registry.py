@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+from collections.abc import Sequence
 
 from visway.errors import InvalidInputError
 from visway.trajectory.base import Interpolator, PiecewiseInterpolator
@@ -29,19 +30,26 @@ INTERPOLATION_NAMES: tuple[str, ...] = tuple(
 )
 
 
-def make_interpolator(name: str, kinematics: CartesianKinematics | None = None) -> Interpolator:
+def make_interpolator(
+    name: str,
+    kinematics: CartesianKinematics | None = None,
+    joint_order: Sequence[int] | None = None,
+) -> Interpolator:
     """Build an interpolator (with default options) by its registry name.
 
     Args:
         name: One of :data:`INTERPOLATION_NAMES`.
         kinematics: Required for ``"cartesian_linear"``, ignored otherwise.
+        joint_order: For ``"joint_sequential"``: the order in which the joints move
+            (0-based, a permutation of ``0..n-1``); default ``0, 1, ..., n-1``.
 
     Returns:
         The interpolator.
 
     Raises:
         InvalidInputError: Unknown name (the message suggests the closest valid one), or
-            ``"cartesian_linear"`` without ``kinematics``.
+            ``"cartesian_linear"`` without ``kinematics``, or a ``joint_order`` for another
+            interpolation than ``"joint_sequential"`` (or not a permutation).
     """
     if not isinstance(name, str) or name not in INTERPOLATION_NAMES:
         guess = difflib.get_close_matches(str(name), INTERPOLATION_NAMES, n=1)
@@ -52,6 +60,14 @@ def make_interpolator(name: str, kinematics: CartesianKinematics | None = None) 
             received=name,
             expected=INTERPOLATION_NAMES,
         )
+    if joint_order is not None:
+        if name != JointSequentialInterpolator.name:
+            raise InvalidInputError(
+                f"a joint order applies to 'joint_sequential' only, not to {name!r}",
+                received=list(joint_order),
+                expected="no joint_order",
+            )
+        return JointSequentialInterpolator(joint_order)
     if name == CartesianLinearInterpolator.name:
         if kinematics is None:
             raise InvalidInputError(

@@ -12,13 +12,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from visway._checks import integer_at_least, positive_number
+from visway._checks import integer_at_least, number_in_range, positive_number
 from visway.errors import ConfigurationError, InvalidInputError
 
-__all__ = ["XC_HR70_PIXEL_PITCH_M", "Camera", "xc_hr70"]
+__all__ = ["FPS_RANGE", "XC_HR70_PIXEL_PITCH_M", "Camera", "xc_hr70"]
 
 #: Sony XC-HR70 pixel pitch [m] (square pixels; estimate from the 1/3 in sensor).
 XC_HR70_PIXEL_PITCH_M = 4.65e-6
+
+
+#: Accepted camera frame rates [1/s]: anything outside is a unit mistake or no camera.
+FPS_RANGE = (0.1, 10_000.0)
 
 
 @dataclass(frozen=True)
@@ -32,7 +36,8 @@ class Camera:
         fy: Focal length along v [px].
         cx: Principal point u [px].
         cy: Principal point v [px].
-        fps: Frame rate [1/s]; trajectories are simulated at this rate.
+        fps: Frame rate [1/s], 0.1 to 10,000 (:data:`FPS_RANGE`); the first checked
+            instants of a motion are its frames.
         margin_px: Width of the forbidden border inside the image [px]; a vertex is
             visible when ``margin_px <= u <= width - margin_px`` (same for v).
         near_m: Minimum depth in front of the camera [m] for a point to count as visible.
@@ -53,8 +58,11 @@ class Camera:
             object.__setattr__(
                 self, name, integer_at_least(getattr(self, name), 1, f"camera {name} [px]")
             )
-        for name in ("fx", "fy", "fps", "near_m"):
+        for name in ("fx", "fy", "near_m"):
             object.__setattr__(self, name, positive_number(getattr(self, name), f"camera {name}"))
+        object.__setattr__(
+            self, "fps", number_in_range(self.fps, *FPS_RANGE, "camera fps", "frames/s")
+        )
         for name in ("cx", "cy"):
             value = getattr(self, name)
             try:

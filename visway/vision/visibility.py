@@ -22,8 +22,9 @@ import pinocchio as pin
 from visway import _kernels
 from visway.errors import ShapeError
 from visway.geometry import as_transform
+from visway.kinematics.chain import axis_coupling
 from visway.kinematics.robot import Robot
-from visway.typing import FloatArray
+from visway.typing import FloatArray, IntArray
 from visway.vision.camera import Camera
 from visway.vision.target import Target
 
@@ -91,6 +92,9 @@ class VisibilityChecker:
         cam = camera
         self._intr = (cam.fx, cam.fy, cam.cx, cam.cy)
         self._box = (float(cam.width), float(cam.height), cam.margin_px, cam.near_m)
+        self._coupling = np.ascontiguousarray(
+            axis_coupling(chain, robot.limits.lower, robot.limits.upper)
+        )
 
     def _q(self, q: Any) -> FloatArray:
         arr = np.ascontiguousarray(q, dtype=np.float64)
@@ -122,6 +126,39 @@ class VisibilityChecker:
             )
         out: FloatArray = _kernels.margins_batch(
             *self._chain, arr, self.points_in_base, *self._intr, *self._box
+        )
+        return out
+
+    def margin_geometry(self, q: Any) -> FloatArray:
+        """Per-sample geometry of the margin bound (K, 1 + 5P + 2Pn) for ``q`` (K, n) [rad].
+
+        Column 0 is the margin [px]; see :mod:`visway.vision.margin_bound` for the rest.
+        """
+        out: FloatArray = _kernels.margin_geometry(
+            *self._chain, self._q(q), self.points_in_base, *self._intr, *self._box
+        )
+        return out
+
+    def margin_lower(
+        self, geometry: FloatArray, q: Any, order: IntArray | None = None
+    ) -> FloatArray:
+        """Lower bound [px] on the margin over each interval (K - 1, 2), from each end.
+
+        Args:
+            geometry: :meth:`margin_geometry` of ``q``.
+            q: (K, n) joint samples [rad]; consecutive samples (in ``order``) must be joined
+                by a path on which every joint moves monotonically.
+            order: Rows of ``geometry`` and ``q`` in time order (default as given).
+        """
+        arr = self._q(q)
+        rows = np.arange(arr.shape[0]) if order is None else np.ascontiguousarray(order)
+        out: FloatArray = _kernels.margin_lower(
+            np.ascontiguousarray(geometry),
+            arr,
+            rows.astype(np.int64, copy=False),
+            self._chain[2],
+            self._coupling,
+            self.camera.near_m,
         )
         return out
 
