@@ -211,8 +211,13 @@ def motion_margin(
             split[:] = False  # a checked instant already loses the target: that settles it
         if not split.any():
             break
-        pieces = np.clip(np.ceil(np.where(np.isfinite(fall), fall, _MAX_SPLIT) / tol), 2, None)
-        pieces = np.minimum(pieces[split], _MAX_SPLIT).astype(np.int64)
+        # conservative advancement: an interval needs its bound to fall by no more than the
+        # gap between its ends and the floor (smallest margin - tolerance); the bound shrinks
+        # about linearly with the interval, so split into fall / gap pieces
+        floor = float(m.min()) - tol
+        gap = np.maximum(np.minimum(m[:-1], m[1:]) - floor, tol) if bounded else tol
+        want = np.where(np.isfinite(fall), fall / gap, _MAX_SPLIT)
+        pieces = np.clip(np.ceil(want[split]) + 1, 2, _MAX_SPLIT).astype(np.int64)
         if t.size + int(pieces.sum()) > opts.max_instants:
             complete = False
             break
