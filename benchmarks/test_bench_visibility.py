@@ -14,7 +14,8 @@ from visway.kinematics.robot import Robot
 
 
 def _args(checker, q):
-    return (*checker._chain, q, checker.points_in_base, *checker._intr, *checker._box)
+    """The positional arguments of the frozen ``kernels_v0`` kernels."""
+    return (*checker._chain, q, checker.points_in_base, *checker._intrinsics)
 
 
 @pytest.mark.parametrize("n", [100, 1_000, 10_000, 100_000])
@@ -124,5 +125,6 @@ def test_results_identical(exp1):
     checker = exp1.task.checker()
     q = samples(exp1.task, 5_000, spread=0.4)
     np.testing.assert_array_equal(
-        _kernels.margins_along(*_args(checker, q)), kernels_v0.margins_along(*_args(checker, q))
+        _kernels.margins_along(checker._chain, q, checker.points_in_base, checker._intrinsics),
+        kernels_v0.margins_along(*_args(checker, q)),
     )

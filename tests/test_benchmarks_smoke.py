@@ -28,8 +28,9 @@ def test_naive_margins_match_kernel(exp1: common.BenchTask) -> None:
     slow = baselines.naive_margins(task.robot, task.camera, checker.points_in_base, q)
     assert np.array_equal(np.isfinite(fast), np.isfinite(slow))
     np.testing.assert_allclose(fast[np.isfinite(fast)], slow[np.isfinite(slow)], atol=1e-9)
-    args = (*checker._chain, q, checker.points_in_base, *checker._intr, *checker._box)
-    np.testing.assert_array_equal(kernels_v0.margins_along(*args), _kernels.margins_along(*args))
+    old = kernels_v0.margins_along(*checker._chain, q, checker.points_in_base, *checker._intrinsics)
+    new = _kernels.margins_along(checker._chain, q, checker.points_in_base, checker._intrinsics)
+    np.testing.assert_array_equal(old, new)
 
 
 def test_naive_plan_1_matches_planner(exp1: common.BenchTask) -> None:

@@ -127,7 +127,7 @@ def _dls_reference(
 
 def test_dls_runs_match_the_pinocchio_twin() -> None:
     solver = ROBOT.numeric_solver
-    chain = ROBOT.flange_chain
+    chain = ROBOT.flange_chain.kernel_chain()
     rng = np.random.default_rng(11)
     lim = ROBOT.limits
     for trial in range(5):
@@ -136,10 +136,7 @@ def test_dls_runs_match_the_pinocchio_twin() -> None:
         held = np.array([-1, -1, 2, -1], dtype=np.int64) if trial % 2 else np.full(4, -1)
         st_ = solver.settings
         q, err, iters = _kernels.ik_dls_runs(
-            chain.placements,
-            chain.axes,
-            chain.joint_types,
-            chain.tip,
+            chain,
             target,
             seeds,
             held,

@@ -76,8 +76,7 @@ def test_batch_equals_single() -> None:
 @given(q=angles)
 def test_camera_jacobian_matches_pinocchio_and_finite_differences(q: list[float]) -> None:
     qv = np.array(q)
-    chain = ROBOT.chain
-    jac = _kernels.camera_jacobian(chain.placements, chain.axes, chain.joint_types, chain.tip, qv)
+    jac = _kernels.camera_jacobian(ROBOT.chain.kernel_chain(), qv)
     np.testing.assert_allclose(jac, ROBOT.camera_jacobian(qv), atol=1e-12)
     # finite differences of the camera pose: local twist = log6(T^-1 T(q + h e_i)) / h
     h = 1e-6
@@ -157,13 +156,10 @@ def test_ibvs_kernel_step_matches_reference_step(
     opts = IbvsOptions(max_iterations=1, epsilon=epsilon, damping_max=damping_max)
     _, s_min = dls_inverse(ROBOT.camera_jacobian(q0), 1.0, 1.0)
     assert (s_min < epsilon) == (q0_deg[4] == 1 or epsilon > 1)  # the damped branch is hit
-    chain = ROBOT.chain
     cam_des = ROBOT.camera_pose(q0)
     path, *_ = _kernels.ibvs_run(
-        chain.placements,
-        chain.axes,
-        chain.joint_types,
-        chain.tip,
+        ROBOT.chain.kernel_chain(),
+        _kernels.Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, 1024.0, 768.0, 0.0, 0.01),
         q0,
         checker.points_in_base,
         target_xy,
@@ -177,14 +173,6 @@ def test_ibvs_kernel_step_matches_reference_step(
         opts.epsilon,
         opts.damping_max,
         True,
-        camera.fx,
-        camera.fy,
-        camera.cx,
-        camera.cy,
-        1024.0,
-        768.0,
-        0.0,
-        0.01,
         opts.tol_px,
         opts.tol_position_m,
         opts.tol_rotation_rad,

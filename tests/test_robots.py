@@ -152,12 +152,12 @@ def _kernel_agrees(robot: Robot, count: int, seed: int) -> None:
     lo = np.maximum(robot.limits.lower, -2 * np.pi)
     hi = np.minimum(robot.limits.upper, 2 * np.pi)
     q = rng.uniform(lo, hi, (count, robot.dof))
-    c = robot.chain
-    poses = _kernels.camera_poses(c.placements, c.axes, c.joint_types, c.tip, q)
+    c = robot.chain.kernel_chain()
+    poses = _kernels.camera_poses(c, q)
     worst_pose = worst_jac = 0.0
     for k in range(count):
         worst_pose = max(worst_pose, float(np.abs(poses[k] - robot.camera_pose(q[k])).max()))
-        jac = _kernels.camera_jacobian(c.placements, c.axes, c.joint_types, c.tip, q[k])
+        jac = _kernels.camera_jacobian(c, q[k])
         worst_jac = max(worst_jac, float(np.abs(jac - robot.camera_jacobian(q[k])).max()))
     assert worst_pose < 1e-12
     assert worst_jac < 1e-12

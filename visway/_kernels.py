@@ -1,17 +1,61 @@
-"""Numba kernels (private). Arrays and scalars in, arrays out; no Pinocchio objects.
+"""Numba kernels (private). Arrays, scalars and NamedTuples in, arrays out; no Pinocchio objects.
 
-The chain arguments are those of :class:`visway.kinematics.robot.KinematicChain`:
-``placements`` (n, 4, 4), ``axes`` (n, 3), ``joint_types`` (n,) int64 (0 revolute,
-1 prismatic) and ``tip`` (4, 4), the camera in the last joint frame. Every kernel here
-has a plain NumPy/Pinocchio twin in :mod:`visway.vision.visibility` and a test that they agree.
+Arguments that travel together come as the NamedTuples below (Numba passes them as
+structs): :class:`Chain` is :meth:`visway.kinematics.robot.KinematicChain.kernel_chain`,
+:class:`Intrinsics` is :meth:`visway.vision.camera.Camera.kernel_intrinsics`. They are
+defined here, not in another module, so that the on-disk cache sees when they change.
+Every kernel here has a plain NumPy/Pinocchio twin and a test that they agree.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
+
+from visway.typing import FloatArray, IntArray
+
+
+class Chain(NamedTuple):
+    """A serial chain as arrays (:class:`visway.kinematics.robot.KinematicChain`).
+
+    Attributes:
+        placements: (n, 4, 4) joint placements in the parent joint frame.
+        axes: (n, 3) unit joint axes in the joint frame.
+        types: (n,) int64 joint types, 0 revolute, 1 prismatic.
+        tip: (4, 4) pose of the camera (or the flange) in the last joint frame.
+    """
+
+    placements: FloatArray
+    axes: FloatArray
+    types: IntArray
+    tip: FloatArray
+
+
+class Intrinsics(NamedTuple):
+    """A pinhole camera and its visibility box (:class:`visway.vision.camera.Camera`).
+
+    Attributes:
+        fx: Focal length along u [px].
+        fy: Focal length along v [px].
+        cx: Principal point u [px].
+        cy: Principal point v [px].
+        width: Image width [px].
+        height: Image height [px].
+        margin: Forbidden border inside the image [px].
+        near: Smallest depth of a visible point [m].
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: float
+    height: float
+    margin: float
+    near: float
 
 
 @njit(cache=True, inline="always")
@@ -62,8 +106,9 @@ def _apply_joint(R, p, placement, axis, jtype, qi, tmp):
 
 
 @njit(cache=True)
-def _camera_pose(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p):
+def _camera_pose(chain, q, R, p, tmp, frames_R, frames_p):
     """Camera pose into R, p; if frames_R has n rows, also the joint frames (after motion)."""
+    placements, axes, types, tip = chain
     n = placements.shape[0]
     for r in range(3):
         p[r] = 0.0
@@ -88,7 +133,7 @@ def _camera_pose(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p)
 
 
 @njit(cache=True)
-def camera_poses(placements, axes, types, tip, q):
+def camera_poses(chain, q):
     N = q.shape[0]
     out = np.zeros((N, 4, 4))
     R = np.empty((3, 3))
@@ -97,7 +142,7 @@ def camera_poses(placements, axes, types, tip, q):
     none_R = np.empty((0, 3, 3))
     none_p = np.empty((0, 3))
     for k in range(N):
-        _camera_pose(placements, axes, types, tip, q[k], R, p, tmp, none_R, none_p)
+        _camera_pose(chain, q[k], R, p, tmp, none_R, none_p)
         for r in range(3):
             for c in range(3):
                 out[k, r, c] = R[r, c]
@@ -107,7 +152,8 @@ def camera_poses(placements, axes, types, tip, q):
 
 
 @njit(cache=True, inline="always")
-def _sample_margin(R, p, points, fx, fy, cx, cy, width, height, margin, near):
+def _sample_margin(R, p, points, cam):
+    fx, fy, cx, cy, width, height, margin, near = cam
     worst = np.inf
     for j in range(points.shape[0]):
         dx = points[j, 0] - p[0]
@@ -262,11 +308,10 @@ def _block_joint(st, sc, placements, axes, kind, i, q, start, count):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _block_margins(
-    placements, axes, kinds, tip, q, start, count,
-    points, fx, fy, cx, cy, width, height, margin, near, st, sc, out,
-):  # fmt: skip
+def _block_margins(chain, kinds, q, start, count, points, cam, st, sc, out):
     """Margins of samples ``q[start:start + count]`` into ``out[start:start + count]``."""
+    placements, axes, _, tip = chain
+    fx, fy, cx, cy, width, height, margin, near = cam
     n = placements.shape[0]
     for kk in range(count):
         st[0, kk] = 1.0
@@ -347,30 +392,25 @@ def _block_margins(
 
 
 @njit(cache=True, error_model="numpy")
-def margins_along(
-    placements, axes, types, tip, q, points, fx, fy, cx, cy, width, height, margin, near
-):
+def margins_along(chain, q, points, cam):
     N = q.shape[0]
     out = np.empty(N)
+    _, axes, types, _ = chain
     kinds = _joint_kinds(axes, types)
     st = np.empty((14, MARGIN_BLOCK))
     sc = np.empty((2, MARGIN_BLOCK))
     for start in range(0, N, MARGIN_BLOCK):
         count = min(MARGIN_BLOCK, N - start)
-        _block_margins(
-            placements, axes, kinds, tip, q, start, count,
-            points, fx, fy, cx, cy, width, height, margin, near, st, sc, out,
-        )  # fmt: skip
+        _block_margins(chain, kinds, q, start, count, points, cam, st, sc, out)
     return out
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def margins_batch(
-    placements, axes, types, tip, q, points, fx, fy, cx, cy, width, height, margin, near
-):
+def margins_batch(chain, q, points, cam):
     B = q.shape[0]
     N = q.shape[1]
     out = np.empty((B, N))
+    _, axes, types, _ = chain
     kinds = _joint_kinds(axes, types)
     for b in prange(B):
         st = np.empty((14, MARGIN_BLOCK))
@@ -379,15 +419,13 @@ def margins_batch(
         ob = out[b]
         for start in range(0, N, MARGIN_BLOCK):
             count = min(MARGIN_BLOCK, N - start)
-            _block_margins(
-                placements, axes, kinds, tip, qb, start, count,
-                points, fx, fy, cx, cy, width, height, margin, near, st, sc, ob,
-            )  # fmt: skip
+            _block_margins(chain, kinds, qb, start, count, points, cam, st, sc, ob)
     return out
 
 
 @njit(cache=True)
-def project_along(placements, axes, types, tip, q, points, fx, fy, cx, cy):
+def project_along(chain, q, points, cam):
+    fx, fy, cx, cy, _, _, _, _ = cam
     N = q.shape[0]
     P = points.shape[0]
     pixels = np.empty((N, P, 2))
@@ -398,7 +436,7 @@ def project_along(placements, axes, types, tip, q, points, fx, fy, cx, cy):
     none_R = np.empty((0, 3, 3))
     none_p = np.empty((0, 3))
     for k in range(N):
-        _camera_pose(placements, axes, types, tip, q[k], R, p, tmp, none_R, none_p)
+        _camera_pose(chain, q[k], R, p, tmp, none_R, none_p)
         for j in range(P):
             dx = points[j, 0] - p[0]
             dy = points[j, 1] - p[1]
@@ -413,10 +451,11 @@ def project_along(placements, axes, types, tip, q, points, fx, fy, cx, cy):
 
 
 @njit(cache=True)
-def _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J):
+def _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J):
     """Camera pose into R, p and the camera-frame (LOCAL) Jacobian (6, n) into J."""
-    n = placements.shape[0]
-    _camera_pose(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p)
+    _, axes, types, _ = chain
+    n = axes.shape[0]
+    _camera_pose(chain, q, R, p, tmp, frames_R, frames_p)
     for i in range(n):
         # joint axis in the base frame
         w0 = (
@@ -452,15 +491,15 @@ def _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, 
 
 
 @njit(cache=True)
-def camera_jacobian(placements, axes, types, tip, q):
-    n = placements.shape[0]
+def camera_jacobian(chain, q):
+    n = chain[0].shape[0]
     R = np.empty((3, 3))
     p = np.empty(3)
     tmp = np.empty((3, 3))
     frames_R = np.empty((n, 3, 3))
     frames_p = np.empty((n, 3))
     J = np.empty((6, n))
-    _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+    _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J)
     return J
 
 
@@ -548,10 +587,8 @@ def _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls):
 
 @njit(cache=True)
 def ibvs_run(
-    placements,
-    axes,
-    types,
-    tip,
+    chain,
+    cam,
     q0,
     points,
     target_xy,
@@ -565,14 +602,6 @@ def ibvs_run(
     epsilon,
     damping_max,
     use_dls,
-    fx,
-    fy,
-    cx,
-    cy,
-    width,
-    height,
-    margin,
-    near,
     tol_px,
     tol_position,
     tol_rotation,
@@ -584,7 +613,8 @@ def ibvs_run(
 
     Returns (path (K, n), pixel_rms (K,), sigma_min (K,), status, iterations).
     """
-    n = placements.shape[0]
+    fx, fy, cx, cy, width, height, margin, near = cam
+    n = chain[0].shape[0]
     P = points.shape[0]
     path = np.empty((max_iterations + 1, n))
     rms = np.empty(max_iterations + 1)
@@ -606,7 +636,7 @@ def ibvs_run(
     for k in range(max_iterations + 1):
         for i in range(n):
             path[k, i] = q[i]
-        _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+        _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J)
         worst = np.inf
         err2 = 0.0
         behind = False
@@ -962,10 +992,7 @@ def _ik_log3(m, e):
 
 @njit(cache=True)
 def ik_dls_runs(
-    placements,
-    axes,
-    types,
-    tip,
+    chain,
     target,
     seeds,
     held,
@@ -981,6 +1008,7 @@ def ik_dls_runs(
 
     Joint ``held[s]`` (if >= 0) keeps its seed value during run ``s``.
     """
+    types = chain[2]
     S, n = seeds.shape
     out = np.empty((S, n))
     errors = np.empty(S)
@@ -1000,7 +1028,7 @@ def ik_dls_runs(
         best_k = 0
         err = np.inf
         for k in range(max_iterations + 1):
-            _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+            _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J)
             _ik_pose_error(R, p, target, e)
             ep = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
             er = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])

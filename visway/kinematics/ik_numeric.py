@@ -138,6 +138,7 @@ class NumericIkSolver:
     def __init__(self, settings: NumericIk, chain: KinematicChain, limits: JointLimits) -> None:
         self.settings = settings
         self.chain = chain
+        self._kernel_chain = chain.kernel_chain()
         n = int(chain.joint_types.shape[0])
         if limits.dof != n:
             raise InvalidInputError(
@@ -227,9 +228,9 @@ class NumericIkSolver:
     def _runs(
         self, target: FloatArray, seeds: FloatArray, held: NDArray[np.int64]
     ) -> tuple[FloatArray, FloatArray]:
-        c, st = self.chain, self.settings
+        st = self.settings
         q, err, _ = ik_dls_runs(
-            c.placements, c.axes, c.joint_types, c.tip, target, np.ascontiguousarray(seeds),
+            self._kernel_chain, target, np.ascontiguousarray(seeds),
             held.astype(np.int64), self.lower, self.upper, self.window, st.tolerance,
             st.max_iterations, st.damping, st.max_step,
         )  # fmt: skip
@@ -261,8 +262,7 @@ class NumericIkSolver:
         """Keep the rows whose forward kinematics reach ``target`` (re-check)."""
         if q.shape[0] == 0:
             return q
-        c = self.chain
-        poses = camera_poses(c.placements, c.axes, c.joint_types, c.tip, np.ascontiguousarray(q))
+        poses = camera_poses(self._kernel_chain, np.ascontiguousarray(q))
         slack = 10.0 * self.settings.tolerance
         ok = np.max(np.abs(poses - target), axis=(1, 2)) <= slack
         out: FloatArray = q[ok]

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from visway._kernels import transform_is_clean
+from visway._kernels import Chain, transform_is_clean
 from visway.errors import RobotModelError, UnreachablePoseError
 from visway.geometry import as_transform, as_vector
 from visway.kinematics.ik_numeric import NumericIk, NumericIkSolver
@@ -87,6 +87,10 @@ class KinematicChain:
     axes: FloatArray = field(repr=False)
     joint_types: NDArray[np.int64] = field(repr=False)
     tip: FloatArray = field(repr=False)
+
+    def kernel_chain(self) -> Chain:
+        """The chain as the Numba kernels take it (the same arrays, not copies)."""
+        return Chain(self.placements, self.axes, self.joint_types, self.tip)
 
 
 class Robot:

@@ -175,13 +175,10 @@ def run_ibvs(
     """
     opts = options or IbvsOptions()
     desired = as_transform(camera_in_base_desired, "camera_in_base_desired")
-    chain = robot.chain
     lim = robot.limits
     path, rms, sig, status, iterations = _kernels.ibvs_run(
-        chain.placements,
-        chain.axes,
-        chain.joint_types,
-        chain.tip,
+        robot.chain.kernel_chain(),
+        camera.kernel_intrinsics(),
         np.ascontiguousarray(q_initial, dtype=np.float64),
         np.ascontiguousarray(points_in_base),
         np.ascontiguousarray(target_xy),
@@ -195,14 +192,6 @@ def run_ibvs(
         opts.epsilon,
         opts.damping_max,
         opts.use_dls,
-        camera.fx,
-        camera.fy,
-        camera.cx,
-        camera.cy,
-        float(camera.width),
-        float(camera.height),
-        camera.margin_px,
-        camera.near_m,
         opts.tol_px,
         opts.tol_position_m,
         opts.tol_rotation_rad,

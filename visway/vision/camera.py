@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway._checks import integer_at_least, positive_number
+from visway._kernels import Intrinsics
 from visway.errors import ConfigurationError, InvalidInputError
 
 __all__ = ["XC_HR70_PIXEL_PITCH_M", "Camera", "xc_hr70"]
@@ -99,6 +100,19 @@ class Camera:
     def vertical_fov_rad(self) -> float:
         """Full vertical field of view [rad]."""
         return 2.0 * math.atan(self.height / (2.0 * self.fy))
+
+    def kernel_intrinsics(self) -> Intrinsics:
+        """The camera as the Numba kernels take it: intrinsics [px], image box [px], near [m]."""
+        return Intrinsics(
+            self.fx,
+            self.fy,
+            self.cx,
+            self.cy,
+            float(self.width),
+            float(self.height),
+            self.margin_px,
+            self.near_m,
+        )
 
     def scaled_focal(self, factor: float) -> Camera:
         """The same camera with both focal lengths multiplied by ``factor`` (> 0)."""

@@ -86,11 +86,8 @@ class VisibilityChecker:
         self.target = target
         self.object_in_base = as_transform(object_in_base, "object_in_base")
         self.points_in_base = np.ascontiguousarray(target.vertices_in(self.object_in_base))
-        chain = robot.chain
-        self._chain = (chain.placements, chain.axes, chain.joint_types, chain.tip)
-        cam = camera
-        self._intr = (cam.fx, cam.fy, cam.cx, cam.cy)
-        self._box = (float(cam.width), float(cam.height), cam.margin_px, cam.near_m)
+        self._chain = robot.chain.kernel_chain()
+        self._intrinsics = camera.kernel_intrinsics()
 
     def _q(self, q: Any) -> FloatArray:
         arr = np.ascontiguousarray(q, dtype=np.float64)
@@ -107,7 +104,7 @@ class VisibilityChecker:
     def margins(self, q: Any) -> FloatArray:
         """Per-sample margins (N,) [px] for joint samples ``q`` (N, n) [rad]."""
         out: FloatArray = _kernels.margins_along(
-            *self._chain, self._q(q), self.points_in_base, *self._intr, *self._box
+            self._chain, self._q(q), self.points_in_base, self._intrinsics
         )
         return out
 
@@ -121,7 +118,7 @@ class VisibilityChecker:
                 expected=("B", "N", self.robot.dof),
             )
         out: FloatArray = _kernels.margins_batch(
-            *self._chain, arr, self.points_in_base, *self._intr, *self._box
+            self._chain, arr, self.points_in_base, self._intrinsics
         )
         return out
 
@@ -136,13 +133,13 @@ class VisibilityChecker:
     def project(self, q: Any) -> tuple[FloatArray, FloatArray]:
         """Pixels (N, P, 2) and depths (N, P) [m] of every vertex along ``q`` (N, n)."""
         pixels, depth = _kernels.project_along(
-            *self._chain, self._q(q), self.points_in_base, *self._intr
+            self._chain, self._q(q), self.points_in_base, self._intrinsics
         )
         return pixels, depth
 
     def camera_poses(self, q: Any) -> FloatArray:
         """Camera poses in the base frame (N, 4, 4) along ``q`` (N, n)."""
-        out: FloatArray = _kernels.camera_poses(*self._chain, self._q(q))
+        out: FloatArray = _kernels.camera_poses(self._chain, self._q(q))
         return out
 
 
