@@ -135,11 +135,7 @@ def test_dls_runs_match_the_pinocchio_twin() -> None:
         seeds = rng.uniform(lim.lower, lim.upper, (4, 6))
         held = np.array([-1, -1, 2, -1], dtype=np.int64) if trial % 2 else np.full(4, -1)
         st_ = solver.settings
-        q, err, iters = _kernels.ik_dls_runs(
-            chain,
-            target,
-            seeds,
-            held,
+        params = _kernels.DlsParams(
             solver.lower,
             solver.upper,
             solver.window,
@@ -148,6 +144,7 @@ def test_dls_runs_match_the_pinocchio_twin() -> None:
             st_.damping,
             st_.max_step,
         )
+        q, err, iters = _kernels.ik_dls_runs(chain, params, target, seeds, held)
         for s in range(4):
             q_ref, err_ref, k_ref = _dls_reference(
                 ROBOT,

@@ -157,19 +157,12 @@ def test_ibvs_kernel_step_matches_reference_step(
     _, s_min = dls_inverse(ROBOT.camera_jacobian(q0), 1.0, 1.0)
     assert (s_min < epsilon) == (q0_deg[4] == 1 or epsilon > 1)  # the damped branch is hit
     cam_des = ROBOT.camera_pose(q0)
-    path, *_ = _kernels.ibvs_run(
-        ROBOT.chain.kernel_chain(),
-        _kernels.Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, 1024.0, 768.0, 0.0, 0.01),
-        q0,
-        checker.points_in_base,
-        target_xy,
-        cam_des[:3, :3].copy(),
-        cam_des[:3, 3].copy(),
+    params = _kernels.IbvsParams(
+        ROBOT.limits.lower,
+        ROBOT.limits.upper,
         opts.gain,
         opts.dt,
         2,
-        ROBOT.limits.lower,
-        ROBOT.limits.upper,
         opts.epsilon,
         opts.damping_max,
         True,
@@ -179,6 +172,16 @@ def test_ibvs_kernel_step_matches_reference_step(
         50,
         0.999,
         10.0,
+    )
+    goal = _kernels.IbvsGoal(
+        checker.points_in_base, target_xy, cam_des[:3, :3].copy(), cam_des[:3, 3].copy()
+    )
+    path, *_ = _kernels.ibvs_run(
+        ROBOT.chain.kernel_chain(),
+        _kernels.Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, 1024.0, 768.0, 0.0, 0.01),
+        params,
+        goal,
+        q0,
     )
     expected = ibvs_reference_step(ROBOT, checker.points_in_base, target_xy, q0, opts)
     np.testing.assert_allclose(path[1], expected, atol=1e-10)

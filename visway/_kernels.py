@@ -58,6 +58,81 @@ class Intrinsics(NamedTuple):
     near: float
 
 
+class IbvsParams(NamedTuple):
+    """Settings of :func:`ibvs_run` (:class:`visway.planning.ibvs.IbvsOptions`).
+
+    Attributes:
+        lower: (n,) lower joint limits [rad]; the loop stops outside them.
+        upper: (n,) upper joint limits [rad].
+        gain: Convergence rate lambda [1/s].
+        dt: Integration step [s].
+        max_iterations: Iteration cap.
+        epsilon: Singular value below which damping starts.
+        damping_max: Damping factor at a singularity.
+        use_dls: Damped least squares (True) or the plain pseudo-inverse.
+        tol_px: Converged below this RMS pixel error [px]...
+        tol_position: ...and this camera position error [m]...
+        tol_rotation: ...and this camera rotation error [rad].
+        stall_window: Iterations over which progress is judged.
+        stall_ratio: Local minimum when the error is above this fraction of the error
+            ``stall_window`` iterations before.
+        diverge_ratio: Diverged above this multiple of the initial error (at least 1 px).
+    """
+
+    lower: FloatArray
+    upper: FloatArray
+    gain: float
+    dt: float
+    max_iterations: int
+    epsilon: float
+    damping_max: float
+    use_dls: bool
+    tol_px: float
+    tol_position: float
+    tol_rotation: float
+    stall_window: int
+    stall_ratio: float
+    diverge_ratio: float
+
+
+class IbvsGoal(NamedTuple):
+    """What :func:`ibvs_run` servoes to.
+
+    Attributes:
+        points: (P, 3) target vertices in the base frame [m].
+        target_xy: (P, 2) their desired normalised image coordinates.
+        desired_rotation: (3, 3) desired camera rotation in the base frame (convergence test).
+        desired_position: (3,) desired camera position in the base frame [m].
+    """
+
+    points: FloatArray
+    target_xy: FloatArray
+    desired_rotation: FloatArray
+    desired_position: FloatArray
+
+
+class DlsParams(NamedTuple):
+    """Settings of :func:`ik_dls_runs` (:class:`visway.kinematics.ik_numeric.NumericIk`).
+
+    Attributes:
+        lower: (n,) lower joint limits [rad or m]; every step is clamped to them.
+        upper: (n,) upper joint limits [rad or m].
+        window: (n,) start of the turn [rad] each revolute joint is wrapped into.
+        tolerance: Accepted position [m] and rotation [rad] error.
+        max_iterations: Iterations per run.
+        damping: Weight ``w`` of the damping ``lambda = w e^T e + 1e-12``.
+        max_step: Longest joint step per iteration [rad]; longer steps are scaled down.
+    """
+
+    lower: FloatArray
+    upper: FloatArray
+    window: FloatArray
+    tolerance: float
+    max_iterations: int
+    damping: float
+    max_step: float
+
+
 @njit(cache=True, inline="always")
 def _apply_joint(R, p, placement, axis, jtype, qi, tmp):
     # p <- p + R @ placement_t ; R <- R @ placement_R
@@ -586,34 +661,17 @@ def _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls):
 
 
 @njit(cache=True)
-def ibvs_run(
-    chain,
-    cam,
-    q0,
-    points,
-    target_xy,
-    desired_R,
-    desired_p,
-    gain,
-    dt,
-    max_iterations,
-    lower,
-    upper,
-    epsilon,
-    damping_max,
-    use_dls,
-    tol_px,
-    tol_position,
-    tol_rotation,
-    stall_window,
-    stall_ratio,
-    diverge_ratio,
-):
-    """Virtual IBVS (eqs. 8-12) integrated in joint space.
+def ibvs_run(chain, cam, params, goal, q0):
+    """Virtual IBVS (eqs. 8-12) integrated in joint space from ``q0`` (n,) [rad].
 
     Returns (path (K, n), pixel_rms (K,), sigma_min (K,), status, iterations).
     """
     fx, fy, cx, cy, width, height, margin, near = cam
+    (
+        lower, upper, gain, dt, max_iterations, epsilon, damping_max, use_dls,
+        tol_px, tol_position, tol_rotation, stall_window, stall_ratio, diverge_ratio,
+    ) = params  # fmt: skip
+    points, target_xy, desired_R, desired_p = goal
     n = chain[0].shape[0]
     P = points.shape[0]
     path = np.empty((max_iterations + 1, n))
@@ -991,24 +1049,14 @@ def _ik_log3(m, e):
 
 
 @njit(cache=True)
-def ik_dls_runs(
-    chain,
-    target,
-    seeds,
-    held,
-    lower,
-    upper,
-    window,
-    tolerance,
-    max_iterations,
-    damping,
-    max_step,
-):
+def ik_dls_runs(chain, params, target, seeds, held):
     """One DLS run per seed row: final joints (S, n), pose errors (S,), iterations (S,).
 
-    Joint ``held[s]`` (if >= 0) keeps its seed value during run ``s``.
+    ``target`` (4, 4) is the flange pose, ``seeds`` (S, n) [rad] the start joints; joint
+    ``held[s]`` (if >= 0) keeps its seed value during run ``s``.
     """
     types = chain[2]
+    lower, upper, window, tolerance, max_iterations, damping, max_step = params
     S, n = seeds.shape
     out = np.empty((S, n))
     errors = np.empty(S)

@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway._checks import integer_at_least, positive_number
-from visway._kernels import camera_poses, ik_distinct_rows, ik_dls_runs
+from visway._kernels import DlsParams, camera_poses, ik_distinct_rows, ik_dls_runs
 from visway.errors import InvalidInputError
 from visway.geometry import as_transform
 from visway.typing import FloatArray
@@ -175,6 +175,15 @@ class NumericIkSolver:
                 held.append(np.full(m, j, dtype=np.int64))
         self.seeds: FloatArray = np.ascontiguousarray(np.concatenate(blocks))
         self.held: NDArray[np.int64] = np.concatenate(held)
+        self._params = DlsParams(
+            self.lower,
+            self.upper,
+            self.window,
+            settings.tolerance,
+            settings.max_iterations,
+            settings.damping,
+            settings.max_step,
+        )
 
     def __call__(self, flange_in_base: Any) -> FloatArray:
         """All solutions (K, n) [rad] of a flange pose (4, 4) inside the limits; K may be 0."""
@@ -228,12 +237,13 @@ class NumericIkSolver:
     def _runs(
         self, target: FloatArray, seeds: FloatArray, held: NDArray[np.int64]
     ) -> tuple[FloatArray, FloatArray]:
-        st = self.settings
         q, err, _ = ik_dls_runs(
-            self._kernel_chain, target, np.ascontiguousarray(seeds),
-            held.astype(np.int64), self.lower, self.upper, self.window, st.tolerance,
-            st.max_iterations, st.damping, st.max_step,
-        )  # fmt: skip
+            self._kernel_chain,
+            self._params,
+            target,
+            np.ascontiguousarray(seeds),
+            held.astype(np.int64),
+        )
         return q, err
 
     def _gap(self, a: FloatArray, b: FloatArray) -> FloatArray:

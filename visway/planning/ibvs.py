@@ -16,6 +16,7 @@ from visway import _kernels
 from visway._checks import integer_at_least, positive_number
 from visway.errors import TargetNotVisibleError
 from visway.geometry import as_transform
+from visway.kinematics.limits import JointLimits
 from visway.kinematics.robot import Robot
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
@@ -92,6 +93,25 @@ class IbvsOptions:
             object.__setattr__(self, name, positive_number(getattr(self, name), f"IBVS {name}"))
         for name in ("max_iterations", "stall_window"):
             integer_at_least(getattr(self, name), 1, f"IBVS {name}")
+
+    def kernel_params(self, limits: JointLimits) -> _kernels.IbvsParams:
+        """These settings and the joint limits the loop stops at, as the kernel takes them."""
+        return _kernels.IbvsParams(
+            limits.lower,
+            limits.upper,
+            self.gain,
+            self.dt,
+            self.max_iterations,
+            self.epsilon,
+            self.damping_max,
+            bool(self.use_dls),
+            self.tol_px,
+            self.tol_position_m,
+            self.tol_rotation_rad,
+            self.stall_window,
+            self.stall_ratio,
+            self.diverge_ratio,
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,29 +195,18 @@ def run_ibvs(
     """
     opts = options or IbvsOptions()
     desired = as_transform(camera_in_base_desired, "camera_in_base_desired")
-    lim = robot.limits
-    path, rms, sig, status, iterations = _kernels.ibvs_run(
-        robot.chain.kernel_chain(),
-        camera.kernel_intrinsics(),
-        np.ascontiguousarray(q_initial, dtype=np.float64),
+    goal = _kernels.IbvsGoal(
         np.ascontiguousarray(points_in_base),
         np.ascontiguousarray(target_xy),
         np.ascontiguousarray(desired[:3, :3]),
         np.ascontiguousarray(desired[:3, 3]),
-        opts.gain,
-        opts.dt,
-        opts.max_iterations,
-        lim.lower,
-        lim.upper,
-        opts.epsilon,
-        opts.damping_max,
-        opts.use_dls,
-        opts.tol_px,
-        opts.tol_position_m,
-        opts.tol_rotation_rad,
-        opts.stall_window,
-        opts.stall_ratio,
-        opts.diverge_ratio,
+    )
+    path, rms, sig, status, iterations = _kernels.ibvs_run(
+        robot.chain.kernel_chain(),
+        camera.kernel_intrinsics(),
+        opts.kernel_params(robot.limits),
+        goal,
+        np.ascontiguousarray(q_initial, dtype=np.float64),
     )
     for arr in (path, rms, sig):
         arr.setflags(write=False)
