@@ -227,21 +227,39 @@ def camera_poses(chain, q):
 
 
 @njit(cache=True, inline="always")
+def _in_camera(R, p, points, j):
+    """Vertex ``j`` of ``points`` (P, 3) [m] in the camera frame: ``R^T (point - p)`` [m]."""
+    dx = points[j, 0] - p[0]
+    dy = points[j, 1] - p[1]
+    dz = points[j, 2] - p[2]
+    X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
+    Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
+    Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+    return X, Y, Z
+
+
+@njit(cache=True, inline="always")
+def _pixel_margin(cam, X, Y, Z):
+    """Pixel ``(u, v)`` [px] of a camera-frame point [m] and its margin [px] to the border.
+
+    The margin is ``min(u - m, W - m - u, v - m, H - m - v)``; the caller tests the depth
+    ``Z`` against ``near``. Every projection and margin of the kernels is this arithmetic.
+    """
+    fx, fy, cx, cy, width, height, margin, _ = cam
+    u = fx * X / Z + cx
+    v = fy * Y / Z + cy
+    return u, v, min(u - margin, width - margin - u, v - margin, height - margin - v)
+
+
+@njit(cache=True, inline="always")
 def _sample_margin(R, p, points, cam):
-    fx, fy, cx, cy, width, height, margin, near = cam
+    """Margin [px] of the camera pose ``(R, p)``: the per-sample form of ``_block_margins``."""
     worst = np.inf
     for j in range(points.shape[0]):
-        dx = points[j, 0] - p[0]
-        dy = points[j, 1] - p[1]
-        dz = points[j, 2] - p[2]
-        X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
-        Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
-        Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
-        if near >= Z:
+        X, Y, Z = _in_camera(R, p, points, j)
+        if cam[7] >= Z:
             return -np.inf
-        u = fx * X / Z + cx
-        v = fy * Y / Z + cy
-        m = min(u - margin, width - margin - u, v - margin, height - margin - v)
+        m = _pixel_margin(cam, X, Y, Z)[2]
         if m < worst:
             worst = m
     return worst
@@ -386,7 +404,7 @@ def _block_joint(st, sc, placements, axes, kind, i, q, start, count):
 def _block_margins(chain, kinds, q, start, count, points, cam, st, sc, out):
     """Margins of samples ``q[start:start + count]`` into ``out[start:start + count]``."""
     placements, axes, _, tip = chain
-    fx, fy, cx, cy, width, height, margin, near = cam
+    near = cam[7]
     n = placements.shape[0]
     for kk in range(count):
         st[0, kk] = 1.0
@@ -456,9 +474,7 @@ def _block_margins(chain, kinds, q, start, count, points, cam, st, sc, out):
             X = st[0, kk] * dx + st[3, kk] * dy + st[6, kk] * dz
             Y = st[1, kk] * dx + st[4, kk] * dy + st[7, kk] * dz
             Z = st[2, kk] * dx + st[5, kk] * dy + st[8, kk] * dz
-            u = fx * X / Z + cx
-            v = fy * Y / Z + cy
-            m = min(u - margin, width - margin - u, v - margin, height - margin - v)
+            m = _pixel_margin(cam, X, Y, Z)[2]
             worst = st[12, kk]
             st[12, kk] = m if m < worst else worst
             st[13, kk] = 1.0 if near >= Z else st[13, kk]
@@ -500,7 +516,6 @@ def margins_batch(chain, q, points, cam):
 
 @njit(cache=True)
 def project_along(chain, q, points, cam):
-    fx, fy, cx, cy, _, _, _, _ = cam
     N = q.shape[0]
     P = points.shape[0]
     pixels = np.empty((N, P, 2))
@@ -513,15 +528,11 @@ def project_along(chain, q, points, cam):
     for k in range(N):
         _camera_pose(chain, q[k], R, p, tmp, none_R, none_p)
         for j in range(P):
-            dx = points[j, 0] - p[0]
-            dy = points[j, 1] - p[1]
-            dz = points[j, 2] - p[2]
-            X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
-            Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
-            Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+            X, Y, Z = _in_camera(R, p, points, j)
+            u, v, _ = _pixel_margin(cam, X, Y, Z)
             depth[k, j] = Z
-            pixels[k, j, 0] = fx * X / Z + cx
-            pixels[k, j, 1] = fy * Y / Z + cy
+            pixels[k, j, 0] = u
+            pixels[k, j, 1] = v
     return pixels, depth
 
 
@@ -666,7 +677,7 @@ def ibvs_run(chain, cam, params, goal, q0):
 
     Returns (path (K, n), pixel_rms (K,), sigma_min (K,), status, iterations).
     """
-    fx, fy, cx, cy, width, height, margin, near = cam
+    fx, fy, _, _, _, _, _, near = cam
     (
         lower, upper, gain, dt, max_iterations, epsilon, damping_max, use_dls,
         tol_px, tol_position, tol_rotation, stall_window, stall_ratio, diverge_ratio,
@@ -699,21 +710,13 @@ def ibvs_run(chain, cam, params, goal, q0):
         err2 = 0.0
         behind = False
         for j in range(P):
-            dx = points[j, 0] - p[0]
-            dy = points[j, 1] - p[1]
-            dz = points[j, 2] - p[2]
-            X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
-            Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
-            Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+            X, Y, Z = _in_camera(R, p, points, j)
             if near >= Z:
                 behind = True
                 Z = near
             x = X / Z
             y = Y / Z
-            u = fx * x + cx
-            v = fy * y + cy
-            m = min(u - margin, width - margin - u, v - margin, height - margin - v)
-            worst = min(worst, m)
+            worst = min(worst, _pixel_margin(cam, X, Y, Z)[2])
             ex = x - target_xy[j, 0]
             ey = y - target_xy[j, 1]
             e[2 * j] = ex
