@@ -4,7 +4,8 @@ Arguments that travel together come as the NamedTuples below (Numba passes them 
 structs): :class:`Chain` is :meth:`visway.kinematics.robot.KinematicChain.kernel_chain`,
 :class:`Intrinsics` is :meth:`visway.vision.camera.Camera.kernel_intrinsics`. They are
 defined here, not in another module, so that the on-disk cache sees when they change.
-Every kernel here has a plain NumPy/Pinocchio twin and a test that they agree.
+Every kernel here has a plain NumPy/Pinocchio twin and a test that they agree;
+``_kernels.pyi`` gives mypy their signatures (it cannot see through ``njit``).
 """
 
 from __future__ import annotations

@@ -103,10 +103,9 @@ class VisibilityChecker:
 
     def margins(self, q: Any) -> FloatArray:
         """Per-sample margins (N,) [px] for joint samples ``q`` (N, n) [rad]."""
-        out: FloatArray = _kernels.margins_along(
+        return _kernels.margins_along(
             self._chain, self._q(q), self.points_in_base, self._intrinsics
         )
-        return out
 
     def margins_batch(self, q: Any) -> FloatArray:
         """Margins (B, N) [px] for a batch of trajectories (B, N, n), in parallel threads."""
@@ -117,10 +116,7 @@ class VisibilityChecker:
                 received=arr.shape,
                 expected=("B", "N", self.robot.dof),
             )
-        out: FloatArray = _kernels.margins_batch(
-            self._chain, arr, self.points_in_base, self._intrinsics
-        )
-        return out
+        return _kernels.margins_batch(self._chain, arr, self.points_in_base, self._intrinsics)
 
     def report(self, q: Any) -> VisibilityReport:
         """Visibility verdict for joint samples ``q`` (N, n) [rad]."""
@@ -132,15 +128,13 @@ class VisibilityChecker:
 
     def project(self, q: Any) -> tuple[FloatArray, FloatArray]:
         """Pixels (N, P, 2) and depths (N, P) [m] of every vertex along ``q`` (N, n)."""
-        pixels, depth = _kernels.project_along(
+        return _kernels.project_along(
             self._chain, self._q(q), self.points_in_base, self._intrinsics
         )
-        return pixels, depth
 
     def camera_poses(self, q: Any) -> FloatArray:
         """Camera poses in the base frame (N, 4, 4) along ``q`` (N, n)."""
-        out: FloatArray = _kernels.camera_poses(self._chain, self._q(q))
-        return out
+        return _kernels.camera_poses(self._chain, self._q(q))
 
 
 def reference_projection(

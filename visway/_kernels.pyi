@@ -1,0 +1,111 @@
+"""Signatures of the Numba kernels in ``_kernels.py``, for mypy (it cannot see through ``njit``).
+
+Shapes and units are in the NamedTuples' and the kernels' docstrings in ``_kernels.py``;
+``n`` joints, ``N`` samples, ``B`` trajectories, ``P`` vertices, ``S`` seeds.
+"""
+
+from typing import Final, NamedTuple
+
+from visway.typing import BoolArray, FloatArray, IntArray
+
+class Chain(NamedTuple):
+    placements: FloatArray
+    axes: FloatArray
+    types: IntArray
+    tip: FloatArray
+
+class Intrinsics(NamedTuple):
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: float
+    height: float
+    margin: float
+    near: float
+
+class IbvsParams(NamedTuple):
+    lower: FloatArray
+    upper: FloatArray
+    gain: float
+    dt: float
+    max_iterations: int
+    epsilon: float
+    damping_max: float
+    use_dls: bool
+    tol_px: float
+    tol_position: float
+    tol_rotation: float
+    stall_window: int
+    stall_ratio: float
+    diverge_ratio: float
+
+class IbvsGoal(NamedTuple):
+    points: FloatArray
+    target_xy: FloatArray
+    desired_rotation: FloatArray
+    desired_position: FloatArray
+
+class DlsParams(NamedTuple):
+    lower: FloatArray
+    upper: FloatArray
+    window: FloatArray
+    tolerance: float
+    max_iterations: int
+    damping: float
+    max_step: float
+
+MARGIN_BLOCK: Final[int]
+
+IBVS_RUNNING: Final[int]
+IBVS_CONVERGED: Final[int]
+IBVS_LOCAL_MINIMUM: Final[int]
+IBVS_JOINT_LIMIT: Final[int]
+IBVS_TARGET_LOST: Final[int]
+IBVS_DIVERGED: Final[int]
+IBVS_ITERATION_CAP: Final[int]
+
+A465_IK_NO_CANDIDATE: Final[int]
+A465_IK_UNREACHABLE: Final[int]
+A465_IK_NOT_CLEAN: Final[int]
+
+def camera_poses(chain: Chain, q: FloatArray) -> FloatArray:
+    """Camera poses (N, 4, 4) in the base frame at joints ``q`` (N, n)."""
+
+def margins_along(chain: Chain, q: FloatArray, points: FloatArray, cam: Intrinsics) -> FloatArray:
+    """Margins (N,) [px] of the vertices ``points`` (P, 3) at joints ``q`` (N, n)."""
+
+def margins_batch(chain: Chain, q: FloatArray, points: FloatArray, cam: Intrinsics) -> FloatArray:
+    """Margins (B, N) [px] of trajectories ``q`` (B, N, n), in parallel."""
+
+def project_along(
+    chain: Chain, q: FloatArray, points: FloatArray, cam: Intrinsics
+) -> tuple[FloatArray, FloatArray]:
+    """Pixels (N, P, 2) and depths (N, P) [m] of ``points`` (P, 3) at joints ``q`` (N, n)."""
+
+def camera_jacobian(chain: Chain, q: FloatArray) -> FloatArray:
+    """Camera-frame Jacobian (6, n) at joints ``q`` (n,)."""
+
+def dls_inverse(
+    J: FloatArray, epsilon: float, damping_max: float, use_dls: bool
+) -> tuple[FloatArray, float]:
+    """Damped least-squares inverse (n, 6) of ``J`` (6, n) and its smallest singular value."""
+
+def ibvs_run(
+    chain: Chain, cam: Intrinsics, params: IbvsParams, goal: IbvsGoal, q0: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, int, int]:
+    """Path (K, n), RMS pixel error (K,), sigma_min (K,), status and last iteration."""
+
+def a465_ik_kernel(pose: FloatArray, out: FloatArray, params: FloatArray, check: bool) -> int:
+    """A465 IK solutions of ``pose`` (4, 4) into ``out`` (8, 6): their count, or a status."""
+
+def transform_is_clean(pose: FloatArray, ortho: float) -> bool:
+    """Whether ``pose`` (4, 4) is an exact transform (see ``_a465_is_clean``)."""
+
+def ik_dls_runs(
+    chain: Chain, params: DlsParams, target: FloatArray, seeds: FloatArray, held: IntArray
+) -> tuple[FloatArray, FloatArray, IntArray]:
+    """Final joints (S, n), pose errors (S,) and iterations (S,) of one DLS run per seed."""
+
+def ik_distinct_rows(q: FloatArray, revolute: BoolArray, tol: float) -> IntArray:
+    """Indices of the rows of ``q`` (S, n) unlike every earlier kept row."""
