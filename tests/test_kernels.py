@@ -72,6 +72,22 @@ def test_batch_equals_single() -> None:
         np.testing.assert_array_equal(batch[b], checker.margins(q[b]))
 
 
+def test_visibility_kernels_take_the_namedtuples_or_their_fields() -> None:
+    camera = xc_hr70(6.0)
+    q_view = np.radians([0, 30, 60, 0, 90, 0])
+    checker = _checker(q_view, camera)
+    q = q_view + np.random.default_rng(3).normal(0, 0.3, (300, 6))
+    chain, cam = ROBOT.chain.kernel_chain(), camera.kernel_intrinsics()
+    assert type(checker._chain) is tuple and type(checker._intrinsics) is tuple  # the fast form
+    points = checker.points_in_base
+    np.testing.assert_array_equal(_kernels.margins_along(chain, q, points, cam), checker.margins(q))
+    for named, plain in zip(
+        _kernels.project_along(chain, q, points, cam), checker.project(q), strict=True
+    ):
+        np.testing.assert_array_equal(named, plain)
+    np.testing.assert_array_equal(_kernels.camera_poses(chain, q), checker.camera_poses(q))
+
+
 @settings(max_examples=30, deadline=None)
 @given(q=angles)
 def test_camera_jacobian_matches_pinocchio_and_finite_differences(q: list[float]) -> None:

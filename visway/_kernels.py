@@ -4,6 +4,15 @@ Arguments that travel together come as the NamedTuples below (Numba passes them 
 structs): :class:`Chain` is :meth:`visway.kinematics.robot.KinematicChain.kernel_chain`,
 :class:`Intrinsics` is :meth:`visway.vision.camera.Camera.kernel_intrinsics`. They are
 defined here, not in another module, so that the on-disk cache sees when they change.
+
+The kernels unpack these tuples by position, never by name, so they take a plain tuple
+of the same fields as well (``astuple()``). Numba types a NamedTuple argument on every
+call by reading its class and field names (about 0.6 us), a plain tuple by its items
+alone, so the wrappers that call kernels often and for microseconds each,
+:class:`visway.vision.visibility.VisibilityChecker` (once per trajectory) and
+:class:`visway.kinematics.ik_numeric.NumericIkSolver` (once per IK query), keep and pass
+plain tuples.
+
 Every kernel here has a plain NumPy/Pinocchio twin and a test that they agree;
 ``_kernels.pyi`` gives mypy their signatures (it cannot see through ``njit``).
 """
@@ -34,6 +43,10 @@ class Chain(NamedTuple):
     types: IntArray
     tip: FloatArray
 
+    def astuple(self) -> tuple[FloatArray, FloatArray, IntArray, FloatArray]:
+        """The fields as a plain tuple (faster for Numba to type; see the module text)."""
+        return tuple(self)
+
 
 class Intrinsics(NamedTuple):
     """A pinhole camera and its visibility box (:class:`visway.vision.camera.Camera`).
@@ -57,6 +70,10 @@ class Intrinsics(NamedTuple):
     height: float
     margin: float
     near: float
+
+    def astuple(self) -> tuple[float, float, float, float, float, float, float, float]:
+        """The fields as a plain tuple (faster for Numba to type; see the module text)."""
+        return tuple(self)
 
 
 class IbvsParams(NamedTuple):
@@ -132,6 +149,10 @@ class DlsParams(NamedTuple):
     max_iterations: int
     damping: float
     max_step: float
+
+    def astuple(self) -> tuple[FloatArray, FloatArray, FloatArray, float, int, float, float]:
+        """The fields as a plain tuple (faster for Numba to type; see the module text)."""
+        return tuple(self)
 
 
 @njit(cache=True, inline="always")

@@ -4,15 +4,23 @@ Shapes and units are in the NamedTuples' and the kernels' docstrings in ``_kerne
 ``n`` joints, ``N`` samples, ``B`` trajectories, ``P`` vertices, ``S`` seeds.
 """
 
-from typing import Final, NamedTuple
+from typing import Final, NamedTuple, TypeAlias
 
 from visway.typing import BoolArray, FloatArray, IntArray
+
+#: The fields of a :class:`Chain` as a plain tuple (``Chain.astuple()``).
+ChainTuple: TypeAlias = tuple[FloatArray, FloatArray, IntArray, FloatArray]
+#: The fields of an :class:`Intrinsics` as a plain tuple (``Intrinsics.astuple()``).
+IntrinsicsTuple: TypeAlias = tuple[float, float, float, float, float, float, float, float]
+#: The fields of a :class:`DlsParams` as a plain tuple (``DlsParams.astuple()``).
+DlsParamsTuple: TypeAlias = tuple[FloatArray, FloatArray, FloatArray, float, int, float, float]
 
 class Chain(NamedTuple):
     placements: FloatArray
     axes: FloatArray
     types: IntArray
     tip: FloatArray
+    def astuple(self) -> ChainTuple: ...
 
 class Intrinsics(NamedTuple):
     fx: float
@@ -23,6 +31,7 @@ class Intrinsics(NamedTuple):
     height: float
     margin: float
     near: float
+    def astuple(self) -> IntrinsicsTuple: ...
 
 class IbvsParams(NamedTuple):
     lower: FloatArray
@@ -54,6 +63,7 @@ class DlsParams(NamedTuple):
     max_iterations: int
     damping: float
     max_step: float
+    def astuple(self) -> DlsParamsTuple: ...
 
 MARGIN_BLOCK: Final[int]
 
@@ -69,17 +79,23 @@ A465_IK_NO_CANDIDATE: Final[int]
 A465_IK_UNREACHABLE: Final[int]
 A465_IK_NOT_CLEAN: Final[int]
 
-def camera_poses(chain: Chain, q: FloatArray) -> FloatArray:
+# The kernels that VisibilityChecker and NumericIkSolver call also take the plain tuples.
+
+def camera_poses(chain: Chain | ChainTuple, q: FloatArray) -> FloatArray:
     """Camera poses (N, 4, 4) in the base frame at joints ``q`` (N, n)."""
 
-def margins_along(chain: Chain, q: FloatArray, points: FloatArray, cam: Intrinsics) -> FloatArray:
+def margins_along(
+    chain: Chain | ChainTuple, q: FloatArray, points: FloatArray, cam: Intrinsics | IntrinsicsTuple
+) -> FloatArray:
     """Margins (N,) [px] of the vertices ``points`` (P, 3) at joints ``q`` (N, n)."""
 
-def margins_batch(chain: Chain, q: FloatArray, points: FloatArray, cam: Intrinsics) -> FloatArray:
+def margins_batch(
+    chain: Chain | ChainTuple, q: FloatArray, points: FloatArray, cam: Intrinsics | IntrinsicsTuple
+) -> FloatArray:
     """Margins (B, N) [px] of trajectories ``q`` (B, N, n), in parallel."""
 
 def project_along(
-    chain: Chain, q: FloatArray, points: FloatArray, cam: Intrinsics
+    chain: Chain | ChainTuple, q: FloatArray, points: FloatArray, cam: Intrinsics | IntrinsicsTuple
 ) -> tuple[FloatArray, FloatArray]:
     """Pixels (N, P, 2) and depths (N, P) [m] of ``points`` (P, 3) at joints ``q`` (N, n)."""
 
@@ -103,7 +119,11 @@ def transform_is_clean(pose: FloatArray, ortho: float) -> bool:
     """Whether ``pose`` (4, 4) is an exact transform (see ``_a465_is_clean``)."""
 
 def ik_dls_runs(
-    chain: Chain, params: DlsParams, target: FloatArray, seeds: FloatArray, held: IntArray
+    chain: Chain | ChainTuple,
+    params: DlsParams | DlsParamsTuple,
+    target: FloatArray,
+    seeds: FloatArray,
+    held: IntArray,
 ) -> tuple[FloatArray, FloatArray, IntArray]:
     """Final joints (S, n), pose errors (S,) and iterations (S,) of one DLS run per seed."""
 

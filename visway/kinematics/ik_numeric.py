@@ -138,7 +138,8 @@ class NumericIkSolver:
     def __init__(self, settings: NumericIk, chain: KinematicChain, limits: JointLimits) -> None:
         self.settings = settings
         self.chain = chain
-        self._kernel_chain = chain.kernel_chain()
+        # Plain tuples, not the NamedTuples: Numba types them faster (see visway._kernels).
+        self._kernel_chain = chain.kernel_chain().astuple()
         n = int(chain.joint_types.shape[0])
         if limits.dof != n:
             raise InvalidInputError(
@@ -183,7 +184,7 @@ class NumericIkSolver:
             settings.max_iterations,
             settings.damping,
             settings.max_step,
-        )
+        ).astuple()
 
     def __call__(self, flange_in_base: Any) -> FloatArray:
         """All solutions (K, n) [rad] of a flange pose (4, 4) inside the limits; K may be 0."""

@@ -86,8 +86,9 @@ class VisibilityChecker:
         self.target = target
         self.object_in_base = as_transform(object_in_base, "object_in_base")
         self.points_in_base = np.ascontiguousarray(target.vertices_in(self.object_in_base))
-        self._chain = robot.chain.kernel_chain()
-        self._intrinsics = camera.kernel_intrinsics()
+        # Plain tuples, not the NamedTuples: Numba types them faster (see visway._kernels).
+        self._chain = robot.chain.kernel_chain().astuple()
+        self._intrinsics = camera.kernel_intrinsics().astuple()
 
     def _q(self, q: Any) -> FloatArray:
         arr = np.ascontiguousarray(q, dtype=np.float64)
