@@ -72,12 +72,27 @@ def test_batch_equals_single() -> None:
         np.testing.assert_array_equal(batch[b], checker.margins(q[b]))
 
 
+def test_visibility_kernels_take_the_namedtuples_or_their_fields() -> None:
+    camera = xc_hr70(6.0)
+    q_view = np.radians([0, 30, 60, 0, 90, 0])
+    checker = _checker(q_view, camera)
+    q = q_view + np.random.default_rng(3).normal(0, 0.3, (300, 6))
+    chain, cam = ROBOT.chain.kernel_chain(), camera.kernel_intrinsics()
+    assert type(checker._chain) is tuple and type(checker._intrinsics) is tuple  # the fast form
+    points = checker.points_in_base
+    np.testing.assert_array_equal(_kernels.margins_along(chain, q, points, cam), checker.margins(q))
+    for named, plain in zip(
+        _kernels.project_along(chain, q, points, cam), checker.project(q), strict=True
+    ):
+        np.testing.assert_array_equal(named, plain)
+    np.testing.assert_array_equal(_kernels.camera_poses(chain, q), checker.camera_poses(q))
+
+
 @settings(max_examples=30, deadline=None)
 @given(q=angles)
 def test_camera_jacobian_matches_pinocchio_and_finite_differences(q: list[float]) -> None:
     qv = np.array(q)
-    chain = ROBOT.chain
-    jac = _kernels.camera_jacobian(chain.placements, chain.axes, chain.joint_types, chain.tip, qv)
+    jac = _kernels.camera_jacobian(ROBOT.chain.kernel_chain(), qv)
     np.testing.assert_allclose(jac, ROBOT.camera_jacobian(qv), atol=1e-12)
     # finite differences of the camera pose: local twist = log6(T^-1 T(q + h e_i)) / h
     h = 1e-6
@@ -157,40 +172,32 @@ def test_ibvs_kernel_step_matches_reference_step(
     opts = IbvsOptions(max_iterations=1, epsilon=epsilon, damping_max=damping_max)
     _, s_min = dls_inverse(ROBOT.camera_jacobian(q0), 1.0, 1.0)
     assert (s_min < epsilon) == (q0_deg[4] == 1 or epsilon > 1)  # the damped branch is hit
-    chain = ROBOT.chain
     cam_des = ROBOT.camera_pose(q0)
-    path, *_ = _kernels.ibvs_run(
-        chain.placements,
-        chain.axes,
-        chain.joint_types,
-        chain.tip,
-        q0,
-        checker.points_in_base,
-        target_xy,
-        cam_des[:3, :3].copy(),
-        cam_des[:3, 3].copy(),
+    params = _kernels.IbvsParams(
+        ROBOT.limits.lower,
+        ROBOT.limits.upper,
         opts.gain,
         opts.dt,
         2,
-        ROBOT.limits.lower,
-        ROBOT.limits.upper,
         opts.epsilon,
         opts.damping_max,
         True,
-        camera.fx,
-        camera.fy,
-        camera.cx,
-        camera.cy,
-        1024.0,
-        768.0,
-        0.0,
-        0.01,
         opts.tol_px,
         opts.tol_position_m,
         opts.tol_rotation_rad,
         50,
         0.999,
         10.0,
+    )
+    goal = _kernels.IbvsGoal(
+        checker.points_in_base, target_xy, cam_des[:3, :3].copy(), cam_des[:3, 3].copy()
+    )
+    path, *_ = _kernels.ibvs_run(
+        ROBOT.chain.kernel_chain(),
+        _kernels.Intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, 1024.0, 768.0, 0.0, 0.01),
+        params,
+        goal,
+        q0,
     )
     expected = ibvs_reference_step(ROBOT, checker.points_in_base, target_xy, q0, opts)
     np.testing.assert_allclose(path[1], expected, atol=1e-10)

@@ -1,17 +1,158 @@
-"""Numba kernels (private). Arrays and scalars in, arrays out; no Pinocchio objects.
+"""Numba kernels (private). Arrays, scalars and NamedTuples in, arrays out; no Pinocchio objects.
 
-The chain arguments are those of :class:`visway.kinematics.robot.KinematicChain`:
-``placements`` (n, 4, 4), ``axes`` (n, 3), ``joint_types`` (n,) int64 (0 revolute,
-1 prismatic) and ``tip`` (4, 4), the camera in the last joint frame. Every kernel here
-has a plain NumPy/Pinocchio twin in :mod:`visway.vision.visibility` and a test that they agree.
+Arguments that travel together come as the NamedTuples below (Numba passes them as
+structs): :class:`Chain` is :meth:`visway.kinematics.robot.KinematicChain.kernel_chain`,
+:class:`Intrinsics` is :meth:`visway.vision.camera.Camera.kernel_intrinsics`. They are
+defined here, not in another module, so that the on-disk cache sees when they change.
+
+The kernels unpack these tuples by position, never by name, so they take a plain tuple
+of the same fields as well (``astuple()``). Numba types a NamedTuple argument on every
+call by reading its class and field names (about 0.6 us), a plain tuple by its items
+alone, so the wrappers that call kernels often and for microseconds each,
+:class:`visway.vision.visibility.VisibilityChecker` (once per trajectory) and
+:class:`visway.kinematics.ik_numeric.NumericIkSolver` (once per IK query), keep and pass
+plain tuples.
+
+Every kernel here has a plain NumPy/Pinocchio twin and a test that they agree;
+``_kernels.pyi`` gives mypy their signatures (it cannot see through ``njit``).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
+
+from visway.typing import FloatArray, IntArray
+
+
+class Chain(NamedTuple):
+    """A serial chain as arrays (:class:`visway.kinematics.robot.KinematicChain`).
+
+    Attributes:
+        placements: (n, 4, 4) joint placements in the parent joint frame.
+        axes: (n, 3) unit joint axes in the joint frame.
+        types: (n,) int64 joint types, 0 revolute, 1 prismatic.
+        tip: (4, 4) pose of the camera (or the flange) in the last joint frame.
+    """
+
+    placements: FloatArray
+    axes: FloatArray
+    types: IntArray
+    tip: FloatArray
+
+    def astuple(self) -> tuple[FloatArray, FloatArray, IntArray, FloatArray]:
+        """The fields as a plain tuple (faster for Numba to type; see the module text)."""
+        return tuple(self)
+
+
+class Intrinsics(NamedTuple):
+    """A pinhole camera and its visibility box (:class:`visway.vision.camera.Camera`).
+
+    Attributes:
+        fx: Focal length along u [px].
+        fy: Focal length along v [px].
+        cx: Principal point u [px].
+        cy: Principal point v [px].
+        width: Image width [px].
+        height: Image height [px].
+        margin: Forbidden border inside the image [px].
+        near: Smallest depth of a visible point [m].
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: float
+    height: float
+    margin: float
+    near: float
+
+    def astuple(self) -> tuple[float, float, float, float, float, float, float, float]:
+        """The fields as a plain tuple (faster for Numba to type; see the module text)."""
+        return tuple(self)
+
+
+class IbvsParams(NamedTuple):
+    """Settings of :func:`ibvs_run` (:class:`visway.planning.ibvs.IbvsOptions`).
+
+    Attributes:
+        lower: (n,) lower joint limits [rad]; the loop stops outside them.
+        upper: (n,) upper joint limits [rad].
+        gain: Convergence rate lambda [1/s].
+        dt: Integration step [s].
+        max_iterations: Iteration cap.
+        epsilon: Singular value below which damping starts.
+        damping_max: Damping factor at a singularity.
+        use_dls: Damped least squares (True) or the plain pseudo-inverse.
+        tol_px: Converged below this RMS pixel error [px]...
+        tol_position: ...and this camera position error [m]...
+        tol_rotation: ...and this camera rotation error [rad].
+        stall_window: Iterations over which progress is judged.
+        stall_ratio: Local minimum when the error is above this fraction of the error
+            ``stall_window`` iterations before.
+        diverge_ratio: Diverged above this multiple of the initial error (at least 1 px).
+    """
+
+    lower: FloatArray
+    upper: FloatArray
+    gain: float
+    dt: float
+    max_iterations: int
+    epsilon: float
+    damping_max: float
+    use_dls: bool
+    tol_px: float
+    tol_position: float
+    tol_rotation: float
+    stall_window: int
+    stall_ratio: float
+    diverge_ratio: float
+
+
+class IbvsGoal(NamedTuple):
+    """What :func:`ibvs_run` servoes to.
+
+    Attributes:
+        points: (P, 3) target vertices in the base frame [m].
+        target_xy: (P, 2) their desired normalised image coordinates.
+        desired_rotation: (3, 3) desired camera rotation in the base frame (convergence test).
+        desired_position: (3,) desired camera position in the base frame [m].
+    """
+
+    points: FloatArray
+    target_xy: FloatArray
+    desired_rotation: FloatArray
+    desired_position: FloatArray
+
+
+class DlsParams(NamedTuple):
+    """Settings of :func:`ik_dls_runs` (:class:`visway.kinematics.ik_numeric.NumericIk`).
+
+    Attributes:
+        lower: (n,) lower joint limits [rad or m]; every step is clamped to them.
+        upper: (n,) upper joint limits [rad or m].
+        window: (n,) start of the turn [rad] each revolute joint is wrapped into.
+        tolerance: Accepted position [m] and rotation [rad] error.
+        max_iterations: Iterations per run.
+        damping: Weight ``w`` of the damping ``lambda = w e^T e + 1e-12``.
+        max_step: Longest joint step per iteration [rad]; longer steps are scaled down.
+    """
+
+    lower: FloatArray
+    upper: FloatArray
+    window: FloatArray
+    tolerance: float
+    max_iterations: int
+    damping: float
+    max_step: float
+
+    def astuple(self) -> tuple[FloatArray, FloatArray, FloatArray, float, int, float, float]:
+        """The fields as a plain tuple (faster for Numba to type; see the module text)."""
+        return tuple(self)
 
 
 @njit(cache=True, inline="always")
@@ -62,8 +203,9 @@ def _apply_joint(R, p, placement, axis, jtype, qi, tmp):
 
 
 @njit(cache=True)
-def _camera_pose(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p):
+def _camera_pose(chain, q, R, p, tmp, frames_R, frames_p):
     """Camera pose into R, p; if frames_R has n rows, also the joint frames (after motion)."""
+    placements, axes, types, tip = chain
     n = placements.shape[0]
     for r in range(3):
         p[r] = 0.0
@@ -88,7 +230,7 @@ def _camera_pose(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p)
 
 
 @njit(cache=True)
-def camera_poses(placements, axes, types, tip, q):
+def camera_poses(chain, q):
     N = q.shape[0]
     out = np.zeros((N, 4, 4))
     R = np.empty((3, 3))
@@ -97,7 +239,7 @@ def camera_poses(placements, axes, types, tip, q):
     none_R = np.empty((0, 3, 3))
     none_p = np.empty((0, 3))
     for k in range(N):
-        _camera_pose(placements, axes, types, tip, q[k], R, p, tmp, none_R, none_p)
+        _camera_pose(chain, q[k], R, p, tmp, none_R, none_p)
         for r in range(3):
             for c in range(3):
                 out[k, r, c] = R[r, c]
@@ -107,20 +249,39 @@ def camera_poses(placements, axes, types, tip, q):
 
 
 @njit(cache=True, inline="always")
-def _sample_margin(R, p, points, fx, fy, cx, cy, width, height, margin, near):
+def _in_camera(R, p, points, j):
+    """Vertex ``j`` of ``points`` (P, 3) [m] in the camera frame: ``R^T (point - p)`` [m]."""
+    dx = points[j, 0] - p[0]
+    dy = points[j, 1] - p[1]
+    dz = points[j, 2] - p[2]
+    X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
+    Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
+    Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+    return X, Y, Z
+
+
+@njit(cache=True, inline="always")
+def _pixel_margin(cam, X, Y, Z):
+    """Pixel ``(u, v)`` [px] of a camera-frame point [m] and its margin [px] to the border.
+
+    The margin is ``min(u - m, W - m - u, v - m, H - m - v)``; the caller tests the depth
+    ``Z`` against ``near``. Every projection and margin of the kernels is this arithmetic.
+    """
+    fx, fy, cx, cy, width, height, margin, _ = cam
+    u = fx * X / Z + cx
+    v = fy * Y / Z + cy
+    return u, v, min(u - margin, width - margin - u, v - margin, height - margin - v)
+
+
+@njit(cache=True, inline="always")
+def _sample_margin(R, p, points, cam):
+    """Margin [px] of the camera pose ``(R, p)``: the per-sample form of ``_block_margins``."""
     worst = np.inf
     for j in range(points.shape[0]):
-        dx = points[j, 0] - p[0]
-        dy = points[j, 1] - p[1]
-        dz = points[j, 2] - p[2]
-        X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
-        Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
-        Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
-        if near >= Z:
+        X, Y, Z = _in_camera(R, p, points, j)
+        if cam[7] >= Z:
             return -np.inf
-        u = fx * X / Z + cx
-        v = fy * Y / Z + cy
-        m = min(u - margin, width - margin - u, v - margin, height - margin - v)
+        m = _pixel_margin(cam, X, Y, Z)[2]
         if m < worst:
             worst = m
     return worst
@@ -262,11 +423,10 @@ def _block_joint(st, sc, placements, axes, kind, i, q, start, count):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _block_margins(
-    placements, axes, kinds, tip, q, start, count,
-    points, fx, fy, cx, cy, width, height, margin, near, st, sc, out,
-):  # fmt: skip
+def _block_margins(chain, kinds, q, start, count, points, cam, st, sc, out):
     """Margins of samples ``q[start:start + count]`` into ``out[start:start + count]``."""
+    placements, axes, _, tip = chain
+    near = cam[7]
     n = placements.shape[0]
     for kk in range(count):
         st[0, kk] = 1.0
@@ -336,9 +496,7 @@ def _block_margins(
             X = st[0, kk] * dx + st[3, kk] * dy + st[6, kk] * dz
             Y = st[1, kk] * dx + st[4, kk] * dy + st[7, kk] * dz
             Z = st[2, kk] * dx + st[5, kk] * dy + st[8, kk] * dz
-            u = fx * X / Z + cx
-            v = fy * Y / Z + cy
-            m = min(u - margin, width - margin - u, v - margin, height - margin - v)
+            m = _pixel_margin(cam, X, Y, Z)[2]
             worst = st[12, kk]
             st[12, kk] = m if m < worst else worst
             st[13, kk] = 1.0 if near >= Z else st[13, kk]
@@ -347,30 +505,25 @@ def _block_margins(
 
 
 @njit(cache=True, error_model="numpy")
-def margins_along(
-    placements, axes, types, tip, q, points, fx, fy, cx, cy, width, height, margin, near
-):
+def margins_along(chain, q, points, cam):
     N = q.shape[0]
     out = np.empty(N)
+    _, axes, types, _ = chain
     kinds = _joint_kinds(axes, types)
     st = np.empty((14, MARGIN_BLOCK))
     sc = np.empty((2, MARGIN_BLOCK))
     for start in range(0, N, MARGIN_BLOCK):
         count = min(MARGIN_BLOCK, N - start)
-        _block_margins(
-            placements, axes, kinds, tip, q, start, count,
-            points, fx, fy, cx, cy, width, height, margin, near, st, sc, out,
-        )  # fmt: skip
+        _block_margins(chain, kinds, q, start, count, points, cam, st, sc, out)
     return out
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def margins_batch(
-    placements, axes, types, tip, q, points, fx, fy, cx, cy, width, height, margin, near
-):
+def margins_batch(chain, q, points, cam):
     B = q.shape[0]
     N = q.shape[1]
     out = np.empty((B, N))
+    _, axes, types, _ = chain
     kinds = _joint_kinds(axes, types)
     for b in prange(B):
         st = np.empty((14, MARGIN_BLOCK))
@@ -379,15 +532,12 @@ def margins_batch(
         ob = out[b]
         for start in range(0, N, MARGIN_BLOCK):
             count = min(MARGIN_BLOCK, N - start)
-            _block_margins(
-                placements, axes, kinds, tip, qb, start, count,
-                points, fx, fy, cx, cy, width, height, margin, near, st, sc, ob,
-            )  # fmt: skip
+            _block_margins(chain, kinds, qb, start, count, points, cam, st, sc, ob)
     return out
 
 
 @njit(cache=True)
-def project_along(placements, axes, types, tip, q, points, fx, fy, cx, cy):
+def project_along(chain, q, points, cam):
     N = q.shape[0]
     P = points.shape[0]
     pixels = np.empty((N, P, 2))
@@ -398,25 +548,22 @@ def project_along(placements, axes, types, tip, q, points, fx, fy, cx, cy):
     none_R = np.empty((0, 3, 3))
     none_p = np.empty((0, 3))
     for k in range(N):
-        _camera_pose(placements, axes, types, tip, q[k], R, p, tmp, none_R, none_p)
+        _camera_pose(chain, q[k], R, p, tmp, none_R, none_p)
         for j in range(P):
-            dx = points[j, 0] - p[0]
-            dy = points[j, 1] - p[1]
-            dz = points[j, 2] - p[2]
-            X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
-            Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
-            Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+            X, Y, Z = _in_camera(R, p, points, j)
+            u, v, _ = _pixel_margin(cam, X, Y, Z)
             depth[k, j] = Z
-            pixels[k, j, 0] = fx * X / Z + cx
-            pixels[k, j, 1] = fy * Y / Z + cy
+            pixels[k, j, 0] = u
+            pixels[k, j, 1] = v
     return pixels, depth
 
 
 @njit(cache=True)
-def _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J):
+def _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J):
     """Camera pose into R, p and the camera-frame (LOCAL) Jacobian (6, n) into J."""
-    n = placements.shape[0]
-    _camera_pose(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p)
+    _, axes, types, _ = chain
+    n = axes.shape[0]
+    _camera_pose(chain, q, R, p, tmp, frames_R, frames_p)
     for i in range(n):
         # joint axis in the base frame
         w0 = (
@@ -452,15 +599,15 @@ def _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, 
 
 
 @njit(cache=True)
-def camera_jacobian(placements, axes, types, tip, q):
-    n = placements.shape[0]
+def camera_jacobian(chain, q):
+    n = chain[0].shape[0]
     R = np.empty((3, 3))
     p = np.empty(3)
     tmp = np.empty((3, 3))
     frames_R = np.empty((n, 3, 3))
     frames_p = np.empty((n, 3))
     J = np.empty((6, n))
-    _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+    _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J)
     return J
 
 
@@ -547,44 +694,18 @@ def _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls):
 
 
 @njit(cache=True)
-def ibvs_run(
-    placements,
-    axes,
-    types,
-    tip,
-    q0,
-    points,
-    target_xy,
-    desired_R,
-    desired_p,
-    gain,
-    dt,
-    max_iterations,
-    lower,
-    upper,
-    epsilon,
-    damping_max,
-    use_dls,
-    fx,
-    fy,
-    cx,
-    cy,
-    width,
-    height,
-    margin,
-    near,
-    tol_px,
-    tol_position,
-    tol_rotation,
-    stall_window,
-    stall_ratio,
-    diverge_ratio,
-):
-    """Virtual IBVS (eqs. 8-12) integrated in joint space.
+def ibvs_run(chain, cam, params, goal, q0):
+    """Virtual IBVS (eqs. 8-12) integrated in joint space from ``q0`` (n,) [rad].
 
     Returns (path (K, n), pixel_rms (K,), sigma_min (K,), status, iterations).
     """
-    n = placements.shape[0]
+    fx, fy, _, _, _, _, _, near = cam
+    (
+        lower, upper, gain, dt, max_iterations, epsilon, damping_max, use_dls,
+        tol_px, tol_position, tol_rotation, stall_window, stall_ratio, diverge_ratio,
+    ) = params  # fmt: skip
+    points, target_xy, desired_R, desired_p = goal
+    n = chain[0].shape[0]
     P = points.shape[0]
     path = np.empty((max_iterations + 1, n))
     rms = np.empty(max_iterations + 1)
@@ -606,26 +727,18 @@ def ibvs_run(
     for k in range(max_iterations + 1):
         for i in range(n):
             path[k, i] = q[i]
-        _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+        _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J)
         worst = np.inf
         err2 = 0.0
         behind = False
         for j in range(P):
-            dx = points[j, 0] - p[0]
-            dy = points[j, 1] - p[1]
-            dz = points[j, 2] - p[2]
-            X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
-            Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
-            Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+            X, Y, Z = _in_camera(R, p, points, j)
             if near >= Z:
                 behind = True
                 Z = near
             x = X / Z
             y = Y / Z
-            u = fx * x + cx
-            v = fy * y + cy
-            m = min(u - margin, width - margin - u, v - margin, height - margin - v)
-            worst = min(worst, m)
+            worst = min(worst, _pixel_margin(cam, X, Y, Z)[2])
             ex = x - target_xy[j, 0]
             ey = y - target_xy[j, 1]
             e[2 * j] = ex
@@ -961,26 +1074,14 @@ def _ik_log3(m, e):
 
 
 @njit(cache=True)
-def ik_dls_runs(
-    placements,
-    axes,
-    types,
-    tip,
-    target,
-    seeds,
-    held,
-    lower,
-    upper,
-    window,
-    tolerance,
-    max_iterations,
-    damping,
-    max_step,
-):
+def ik_dls_runs(chain, params, target, seeds, held):
     """One DLS run per seed row: final joints (S, n), pose errors (S,), iterations (S,).
 
-    Joint ``held[s]`` (if >= 0) keeps its seed value during run ``s``.
+    ``target`` (4, 4) is the flange pose, ``seeds`` (S, n) [rad] the start joints; joint
+    ``held[s]`` (if >= 0) keeps its seed value during run ``s``.
     """
+    types = chain[2]
+    lower, upper, window, tolerance, max_iterations, damping, max_step = params
     S, n = seeds.shape
     out = np.empty((S, n))
     errors = np.empty(S)
@@ -1000,7 +1101,7 @@ def ik_dls_runs(
         best_k = 0
         err = np.inf
         for k in range(max_iterations + 1):
-            _camera_jacobian_into(placements, axes, types, tip, q, R, p, tmp, frames_R, frames_p, J)
+            _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J)
             _ik_pose_error(R, p, target, e)
             ep = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
             er = math.sqrt(e[3] * e[3] + e[4] * e[4] + e[5] * e[5])
@@ -1077,9 +1178,7 @@ def ik_distinct_rows(q, revolute, tol):
 # and distances to the joint origins and axes), computed once per sample, then the bound over
 # each interval from each of its two ends.
 @njit(cache=True)
-def margin_geometry(
-    placements, axes, types, tip, q, points, fx, fy, cx, cy, width, height, margin, near
-):
+def margin_geometry(chain, q, points, cam):
     """Per sample (K, 1 + 5P + 2Pn) the geometry of the margin bound.
 
     Column 0: the margin [px]. Then per vertex (P,) each: depth Z [m]; distance to the nearer
@@ -1087,6 +1186,8 @@ def margin_geometry(
     scales ``fx sqrt(X^2 + Z^2)`` and ``fy sqrt(Y^2 + Z^2)`` [px m]. Then (P, n): distance of
     each vertex to each joint origin [m]; to each joint axis [m].
     """
+    placements, axes = chain[0], chain[1]
+    fx, fy, cx, cy, width, height, margin = cam[0], cam[1], cam[2], cam[3], cam[4], cam[5], cam[6]
     K = q.shape[0]
     n = placements.shape[0]
     P = points.shape[0]
@@ -1098,8 +1199,8 @@ def margin_geometry(
     frames_p = np.empty((n, 3))
     z_axis = np.empty((n, 3))
     for k in range(K):
-        _camera_pose(placements, axes, types, tip, q[k], R, p, tmp, frames_R, frames_p)
-        out[k, 0] = _sample_margin(R, p, points, fx, fy, cx, cy, width, height, margin, near)
+        _camera_pose(chain, q[k], R, p, tmp, frames_R, frames_p)
+        out[k, 0] = _sample_margin(R, p, points, cam)
         for j in range(n):
             for r in range(3):
                 z_axis[j, r] = (
@@ -1108,12 +1209,7 @@ def margin_geometry(
                     + frames_R[j, r, 2] * axes[j, 2]
                 )
         for a in range(P):
-            dx = points[a, 0] - p[0]
-            dy = points[a, 1] - p[1]
-            dz = points[a, 2] - p[2]
-            X = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz
-            Y = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz
-            Z = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz
+            X, Y, Z = _in_camera(R, p, points, a)
             u = fx * X / Z + cx
             v = fy * Y / Z + cy
             out[k, 1 + a] = Z

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from visway._kernels import Chain
 from visway.typing import FloatArray, IntArray
 
 __all__ = ["JOINT_PRISMATIC", "JOINT_REVOLUTE", "KinematicChain", "axis_coupling"]
@@ -36,6 +37,10 @@ class KinematicChain:
     axes: FloatArray = field(repr=False)
     joint_types: IntArray = field(repr=False)
     tip: FloatArray = field(repr=False)
+
+    def kernel_chain(self) -> Chain:
+        """The chain as the Numba kernels take it (the same arrays, not copies)."""
+        return Chain(self.placements, self.axes, self.joint_types, self.tip)
 
 
 def axis_coupling(chain: KinematicChain, lower: FloatArray, upper: FloatArray) -> FloatArray:

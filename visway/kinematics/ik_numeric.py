@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from visway._checks import integer_at_least, positive_number
-from visway._kernels import camera_poses, ik_distinct_rows, ik_dls_runs
+from visway._kernels import DlsParams, camera_poses, ik_distinct_rows, ik_dls_runs
 from visway.errors import InvalidInputError
 from visway.geometry import as_transform
 from visway.typing import FloatArray
@@ -138,6 +138,8 @@ class NumericIkSolver:
     def __init__(self, settings: NumericIk, chain: KinematicChain, limits: JointLimits) -> None:
         self.settings = settings
         self.chain = chain
+        # Plain tuples, not the NamedTuples: Numba types them faster (see visway._kernels).
+        self._kernel_chain = chain.kernel_chain().astuple()
         n = int(chain.joint_types.shape[0])
         if limits.dof != n:
             raise InvalidInputError(
@@ -174,6 +176,15 @@ class NumericIkSolver:
                 held.append(np.full(m, j, dtype=np.int64))
         self.seeds: FloatArray = np.ascontiguousarray(np.concatenate(blocks))
         self.held: NDArray[np.int64] = np.concatenate(held)
+        self._params = DlsParams(
+            self.lower,
+            self.upper,
+            self.window,
+            settings.tolerance,
+            settings.max_iterations,
+            settings.damping,
+            settings.max_step,
+        ).astuple()
 
     def __call__(self, flange_in_base: Any) -> FloatArray:
         """All solutions (K, n) [rad] of a flange pose (4, 4) inside the limits; K may be 0."""
@@ -227,12 +238,13 @@ class NumericIkSolver:
     def _runs(
         self, target: FloatArray, seeds: FloatArray, held: NDArray[np.int64]
     ) -> tuple[FloatArray, FloatArray]:
-        c, st = self.chain, self.settings
         q, err, _ = ik_dls_runs(
-            c.placements, c.axes, c.joint_types, c.tip, target, np.ascontiguousarray(seeds),
-            held.astype(np.int64), self.lower, self.upper, self.window, st.tolerance,
-            st.max_iterations, st.damping, st.max_step,
-        )  # fmt: skip
+            self._kernel_chain,
+            self._params,
+            target,
+            np.ascontiguousarray(seeds),
+            held.astype(np.int64),
+        )
         return q, err
 
     def _gap(self, a: FloatArray, b: FloatArray) -> FloatArray:
@@ -261,8 +273,7 @@ class NumericIkSolver:
         """Keep the rows whose forward kinematics reach ``target`` (re-check)."""
         if q.shape[0] == 0:
             return q
-        c = self.chain
-        poses = camera_poses(c.placements, c.axes, c.joint_types, c.tip, np.ascontiguousarray(q))
+        poses = camera_poses(self._kernel_chain, np.ascontiguousarray(q))
         slack = 10.0 * self.settings.tolerance
         ok = np.max(np.abs(poses - target), axis=(1, 2)) <= slack
         out: FloatArray = q[ok]

@@ -87,13 +87,11 @@ class VisibilityChecker:
         self.target = target
         self.object_in_base = as_transform(object_in_base, "object_in_base")
         self.points_in_base = np.ascontiguousarray(target.vertices_in(self.object_in_base))
-        chain = robot.chain
-        self._chain = (chain.placements, chain.axes, chain.joint_types, chain.tip)
-        cam = camera
-        self._intr = (cam.fx, cam.fy, cam.cx, cam.cy)
-        self._box = (float(cam.width), float(cam.height), cam.margin_px, cam.near_m)
+        # Plain tuples, not the NamedTuples: Numba types them faster (see visway._kernels).
+        self._chain = robot.chain.kernel_chain().astuple()
+        self._intrinsics = camera.kernel_intrinsics().astuple()
         self._coupling = np.ascontiguousarray(
-            axis_coupling(chain, robot.limits.lower, robot.limits.upper)
+            axis_coupling(robot.chain, robot.limits.lower, robot.limits.upper)
         )
 
     def _q(self, q: Any) -> FloatArray:
@@ -110,10 +108,9 @@ class VisibilityChecker:
 
     def margins(self, q: Any) -> FloatArray:
         """Per-sample margins (N,) [px] for joint samples ``q`` (N, n) [rad]."""
-        out: FloatArray = _kernels.margins_along(
-            *self._chain, self._q(q), self.points_in_base, *self._intr, *self._box
+        return _kernels.margins_along(
+            self._chain, self._q(q), self.points_in_base, self._intrinsics
         )
-        return out
 
     def margins_batch(self, q: Any) -> FloatArray:
         """Margins (B, N) [px] for a batch of trajectories (B, N, n), in parallel threads."""
@@ -124,10 +121,7 @@ class VisibilityChecker:
                 received=arr.shape,
                 expected=("B", "N", self.robot.dof),
             )
-        out: FloatArray = _kernels.margins_batch(
-            *self._chain, arr, self.points_in_base, *self._intr, *self._box
-        )
-        return out
+        return _kernels.margins_batch(self._chain, arr, self.points_in_base, self._intrinsics)
 
     def margin_geometry(self, q: Any) -> FloatArray:
         """Per-sample geometry of the margin bound (K, 1 + 5P + 2Pn) for ``q`` (K, n) [rad].
@@ -135,7 +129,7 @@ class VisibilityChecker:
         Column 0 is the margin [px]; see :mod:`visway.vision.margin_bound` for the rest.
         """
         out: FloatArray = _kernels.margin_geometry(
-            *self._chain, self._q(q), self.points_in_base, *self._intr, *self._box
+            self._chain, self._q(q), self.points_in_base, self._intrinsics
         )
         return out
 
@@ -172,15 +166,13 @@ class VisibilityChecker:
 
     def project(self, q: Any) -> tuple[FloatArray, FloatArray]:
         """Pixels (N, P, 2) and depths (N, P) [m] of every vertex along ``q`` (N, n)."""
-        pixels, depth = _kernels.project_along(
-            *self._chain, self._q(q), self.points_in_base, *self._intr
+        return _kernels.project_along(
+            self._chain, self._q(q), self.points_in_base, self._intrinsics
         )
-        return pixels, depth
 
     def camera_poses(self, q: Any) -> FloatArray:
         """Camera poses in the base frame (N, 4, 4) along ``q`` (N, n)."""
-        out: FloatArray = _kernels.camera_poses(*self._chain, self._q(q))
-        return out
+        return _kernels.camera_poses(self._chain, self._q(q))
 
 
 def reference_projection(
