@@ -12,7 +12,7 @@ from visway.errors import NoVisiblePlanError
 from visway.io.scenario import load_scenario
 from visway.kinematics.dh import A465_DH, dh_forward
 from visway.planning.ibvs import IbvsOptions, desired_normalised_points, run_ibvs
-from visway.planning.planner import plan
+from visway.planning.planner import PlannerOptions, plan
 from visway.planning.results import Plan
 from visway.planning.task import Task
 from visway.trajectory import INTERPOLATION_NAMES
@@ -79,12 +79,18 @@ def test_every_interpolator_plans_or_fails_typed(task: Task, interpolation: str)
     (the controller could not run it) and joint-by-joint moves of even neighbouring IBVS
     points swing the image by more than the margin: those two end in a typed failure.
     """
+    paper_only = PlannerOptions(strategies=("direct", "ibvs"))
     try:
-        plan_i = plan(replace(task, interpolation=interpolation))
+        plan_i = plan(replace(task, interpolation=interpolation), paper_only)
     except NoVisiblePlanError as exc:
         assert interpolation in {"cartesian_linear", "joint_sequential"}
         assert exc.reason == "recursion_limit"
-        return
+        # the later strategies plan it, or fail typed
+        try:
+            plan_i = plan(replace(task, interpolation=interpolation))
+        except NoVisiblePlanError:
+            return
+        assert plan_i.strategy in {"constrained_ibvs", "sampling"}
     assert plan_i.visible
     assert plan_i.verification is not None and plan_i.verification.passed
 

@@ -21,7 +21,7 @@ from visway.typing import FloatArray
 from visway.vision.camera import xc_hr70
 from visway.vision.target import Box, Target
 
-__all__ = ["look_at", "make_plan_file", "make_task", "random_task"]
+__all__ = ["look_at", "make_plan_file", "make_task", "random_task", "task_to_toml"]
 
 
 def look_at(
@@ -141,3 +141,52 @@ def make_plan_file(path: str | Path) -> Path:
     """Plan :func:`make_task` and write its ``plan.json`` to ``path`` (overwritten)."""
     task = make_task()
     return write_plan(path, plan(task), task, force=True)
+
+
+def task_to_toml(task: Task, comment: str = "") -> str:
+    """A scenario file (TOML text) that :func:`visway.io.load_scenario` reads back as ``task``.
+
+    Only A465 tasks (``builtin = "crs_a465"``) with its default limits; poses as matrices,
+    joints in degrees, the camera by its intrinsics. Used to freeze random tasks as test
+    scenarios.
+
+    Args:
+        task: The task.
+        comment: Lines written as ``#`` comments at the top.
+    """
+
+    def mat(m: FloatArray) -> str:
+        rows = ", ".join("[" + ", ".join(repr(float(x)) for x in row) + "]" for row in m)
+        return "{ matrix = [" + rows + "] }"
+
+    cam = task.camera
+    lines = [f"# {line}" for line in comment.splitlines()]
+    lines += [
+        f"name = {task.name!r}".replace("'", '"'),
+        "[robot]",
+        'builtin = "crs_a465"',
+        "initial_joints_deg = ["
+        + ", ".join(repr(float(x)) for x in np.degrees(task.q_initial))
+        + "]",
+        f"camera_in_flange = {mat(task.robot.camera_in_flange)}",
+        "[camera]",
+        f"width = {cam.width}",
+        f"height = {cam.height}",
+        f"fx = {cam.fx!r}",
+        f"fy = {cam.fy!r}",
+        f"cx = {cam.cx!r}",
+        f"cy = {cam.cy!r}",
+        f"margin_px = {cam.margin_px!r}",
+        f"fps = {cam.fps!r}",
+        "[target]",
+        f"object_in_camera_initial = {mat(task.object_in_camera_initial)}",
+        f"object_in_camera_desired = {mat(task.object_in_camera_desired)}",
+    ]
+    for box in task.target.boxes:
+        lines += [
+            "[[target.boxes]]",
+            "size_m = [" + ", ".join(repr(float(x)) for x in box.size) + "]",
+            f"center_in_object = {mat(box.center_in_object)}",
+        ]
+    lines += ["[planner]", f'interpolation = "{task.interpolation}"']
+    return "\n".join(lines) + "\n"

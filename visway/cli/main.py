@@ -39,6 +39,26 @@ def _parser() -> argparse.ArgumentParser:
         help="fail instead of searching waypoints with virtual IBVS",
     )
     plan.add_argument(
+        "--strategies",
+        default=None,
+        metavar="LIST",
+        help="comma-separated strategies to try: direct,ibvs,constrained_ibvs,sampling "
+        "(default: the scenario's, else all)",
+    )
+    plan.add_argument(
+        "--time-budget",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="time the strategies after 'direct' may take together (default 2 s)",
+    )
+    plan.add_argument("--seed", type=int, default=None, help="seed of the randomised strategies")
+    plan.add_argument(
+        "--no-shorten",
+        action="store_true",
+        help="keep the waypoints a strategy found instead of the fewest that work",
+    )
+    plan.add_argument(
         "--initial-image",
         type=Path,
         default=None,
@@ -116,6 +136,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 use_waypoints=not args.no_waypoints,
                 initial_image=args.initial_image,
                 desired_image=args.desired_image,
+                strategies=args.strategies,
+                time_budget_s=args.time_budget,
+                seed=args.seed,
+                shorten=False if args.no_shorten else None,
             )
         if args.command == "check":
             from visway.cli.check import run_check

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -12,7 +13,7 @@ from visway.cli.report import candidate_table, plan_summary
 from visway.errors import NoVisiblePlanError
 from visway.io.plan_file import write_plan
 from visway.io.scenario import load_scenario
-from visway.planning.planner import PlannerOptions, plan
+from visway.planning.planner import plan
 from visway.preview.plan_figures import candidate_figure, waypoint_figures
 
 __all__ = ["run_plan"]
@@ -29,6 +30,10 @@ def run_plan(
     desired_image: Path | None = None,
     preview_html: bool = False,
     compare_damping: bool = False,
+    strategies: str | None = None,
+    time_budget_s: float | None = None,
+    seed: int | None = None,
+    shorten: bool | None = None,
 ) -> int:
     """Plan one scenario, print the candidate table, write outputs to ``out``.
 
@@ -48,13 +53,25 @@ def run_plan(
     )
     if sc.pose_estimation is not None:
         print(sc.pose_estimation.summary())
+    changes: dict[str, Any] = {"use_waypoints": use_waypoints}
+    if strategies is not None:
+        changes["strategies"] = tuple(s.strip() for s in strategies.split(",") if s.strip())
+    if time_budget_s is not None:
+        changes["time_budget_s"] = time_budget_s
+    if seed is not None:
+        changes["seed"] = seed
+    if shorten is not None:
+        changes["shorten"] = shorten
+    options = replace(sc.planner, **changes)
     try:
-        result = plan(task, PlannerOptions(use_waypoints=use_waypoints))
+        result = plan(task, options)
     except NoVisiblePlanError as exc:
-        if isinstance(exc.partial, tuple):
-            print(candidate_table(exc.partial))
+        partial = exc.partial
+        cands = partial.get("candidates") if isinstance(partial, dict) else partial
+        if isinstance(cands, tuple):
+            print(candidate_table(cands))
             if out is not None:
-                candidate_figure(task, None, out / f"{task.name}_candidates.png", exc.partial)
+                candidate_figure(task, None, out / f"{task.name}_candidates.png", cands)
         raise
     print(candidate_table(result.candidates, result.chosen_index))
     print(plan_summary(result))

@@ -56,6 +56,16 @@ def plan_summary(plan: Plan) -> str:
         f"  visible: {'yes' if plan.visible else 'no'}, min margin "
         f"{_fmt(plan.min_margin_px, '.1f')} px{_how(plan)}",
     ]
+    if plan.attempts:
+        tried = ", ".join(
+            f"{a.strategy} ({a.outcome}, {a.time_s * 1e3:.0f} ms)" for a in plan.attempts
+        )
+        search = plan.extra.get("search")
+        how = f" via {search}" if search else ""
+        lines.append(
+            f"  strategy: {plan.strategy}{how}; tried {tried}; seed {plan.seed}, "
+            f"planning time {plan.planning_time_s * 1e3:.0f} ms"
+        )
     if plan.ibvs is not None:
         ib = plan.ibvs
         lines.append(

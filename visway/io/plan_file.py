@@ -139,6 +139,13 @@ def plan_to_dict(
     }
     if plan.margin is not None:
         doc["margin"] = plan.margin.to_dict()
+    doc["planning"] = {
+        "strategy": plan.strategy,
+        "attempts": [a.to_dict() for a in plan.attempts],
+        "seed": plan.seed,
+        "time_s": _num(plan.planning_time_s),
+        "search": plan.extra.get("search"),
+    }
     if plan.ibvs is not None:
         ib = plan.ibvs
         doc["ibvs"] = {

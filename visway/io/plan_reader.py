@@ -38,6 +38,7 @@ KNOWN_KEYS: dict[str, tuple[str, ...]] = {
         "joint_order",
         "margin",
         "min_margin_px",
+        "planning",
         "pose_estimation",
         "q_initial",
         "robot",
@@ -52,6 +53,7 @@ KNOWN_KEYS: dict[str, tuple[str, ...]] = {
     "camera": ("cx", "cy", "fps", "fx", "fy", "height", "margin_px", "near_m", "width"),
     "target": ("boxes", "object_in_base"),
     "samples": ("q", "t"),
+    "planning": ("attempts", "search", "seed", "strategy", "time_s"),
     "margin": (
         "checked_min_margin_px",
         "instants",
@@ -224,6 +226,9 @@ def _parse(raw: dict[str, Any]) -> PlanDocument:
         _reject_unknown(raw[where], where)
     for box in raw["target"]["boxes"]:
         _reject_unknown(box, "target.boxes[]")
+    for where in ("margin", "planning"):
+        if raw.get(where) is not None:
+            _reject_unknown(raw[where], where)
     robot = _robot(raw["robot"])
     cam = raw["camera"]
     camera = Camera(

@@ -29,7 +29,7 @@ prismatic joint in ``*_deg`` keys are in metres)::
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -48,6 +48,7 @@ from visway.kinematics.models import (
     robot_urdf,
 )
 from visway.kinematics.robot import A465_URDF, Robot
+from visway.planning.options import STRATEGY_NAMES, PlannerOptions
 from visway.planning.task import Task
 from visway.trajectory import INTERPOLATION_NAMES
 from visway.vision.camera import Camera, xc_hr70
@@ -72,12 +73,15 @@ class Scenario:
         description: Free text from the file.
         pose_estimation: The poses estimated from image points, when the views were given
             as images rather than poses.
+        planner: The ``[planner]`` settings (strategies, time budget, seed, shortening);
+            ``plan(scenario.task, scenario.planner)`` plans the scenario as ``visway plan``.
     """
 
     task: Task
     source: str
     description: str = ""
     pose_estimation: ViewEstimates | None = None
+    planner: PlannerOptions = field(default_factory=PlannerOptions)
 
 
 #: Keys of ``[robot.limits]`` and the :class:`Robot` arguments they set.
@@ -250,6 +254,40 @@ def _target(fields: Fields) -> Target:
     return Target(tuple(boxes))
 
 
+def _planner_options(fields: Fields) -> PlannerOptions:
+    """``[planner]``: ``strategies``, ``time_budget_s``, ``seed``, ``shorten_waypoints``."""
+    defaults = PlannerOptions()
+    strategies = fields.raw("strategies", list(defaults.strategies))
+    if not isinstance(strategies, list) or not all(isinstance(x, str) for x in strategies):
+        raise ScenarioError(
+            f"must be a list of strategy names, got {strategies!r}",
+            key=fields.key("strategies"),
+            received=strategies,
+            expected=list(STRATEGY_NAMES),
+        )
+    shorten = fields.raw("shorten_waypoints", defaults.shorten)
+    if not isinstance(shorten, bool):
+        raise ScenarioError(
+            f"must be true or false, got {shorten!r}",
+            key=fields.key("shorten_waypoints"),
+            received=shorten,
+            expected="boolean",
+        )
+    try:
+        return PlannerOptions(
+            strategies=tuple(strategies),
+            time_budget_s=fields.number("time_budget_s", defaults.time_budget_s),
+            seed=fields.integer("seed", defaults.seed, minimum=0),
+            shorten=shorten,
+        )
+    except ScenarioError:
+        raise
+    except VisWayError as exc:
+        raise ScenarioError(
+            str(exc), key=fields.key("planner"), received=exc.received, expected=exc.expected
+        ) from exc
+
+
 def _joint_order(fields: Fields, interpolation: str, dof: int) -> tuple[int, ...] | None:
     """``[planner] joint_order``: 1-based joint numbers in the order they move."""
     if not fields.has("joint_order"):
@@ -322,10 +360,13 @@ def parse_scenario(
             "interpolation", "joint_linear", choices=INTERPOLATION_NAMES
         )
         joint_order = _joint_order(planner_fields, interpolation, robot.dof)
+        planner = _planner_options(planner_fields)
         planner_fields.done()
+    else:
+        planner = PlannerOptions()
     root.done()
     task = Task(robot, camera, target, q0, initial, desired, interpolation, name, joint_order)
-    return Scenario(task, source, description, estimates)
+    return Scenario(task, source, description, estimates, planner)
 
 
 def load_scenario(

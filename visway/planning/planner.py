@@ -1,54 +1,26 @@
-"""The planner: pose chain, IK enumeration, candidate simulation, selection, waypoints."""
+"""The planner: IK candidates (eq. 7), then the strategies in order until one plans."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import time
+from dataclasses import replace
+from typing import NoReturn
 
 import numpy as np
 
-from visway._checks import number_in_range
-from visway.errors import InvalidInputError, NoVisiblePlanError
-from visway.planning.motion_check import MotionCheckOptions, MotionMargin, motion_margin
-from visway.planning.results import Candidate, Plan, Verification
+from visway.errors import NoVisiblePlanError
+from visway.planning.edges import EdgeChecker
+from visway.planning.motion_check import MotionMargin, motion_margin
+from visway.planning.options import PlannerOptions
+from visway.planning.results import Candidate, Plan, StrategyAttempt, Verification
 from visway.planning.selection import evaluate_candidates
+from visway.planning.strategies import ibvs_plan, sampling_plan
 from visway.planning.task import Task
 from visway.planning.verify import verify_motion
-from visway.planning.waypoints import WaypointOptions, plan_with_waypoints
 from visway.trajectory import Interpolator
 from visway.vision.visibility import VisibilityChecker
 
 __all__ = ["PlannerOptions", "plan"]
-
-
-@dataclass(frozen=True)
-class PlannerOptions:
-    """Planner settings.
-
-    Attributes:
-        verify_factor: Re-check the returned plan with the reference implementation at this
-            multiple of the frame rate (>= 1); ``None`` skips the re-check.
-        use_waypoints: When no IK solution keeps the target in view, search for waypoints
-            with virtual IBVS (otherwise raise :class:`NoVisiblePlanError`).
-        waypoints: Settings of the waypoint search and its IBVS run.
-        motion: Settings of the continuous-motion margin every accepted motion must pass
-            (:mod:`visway.planning.motion_check`).
-    """
-
-    verify_factor: float | None = 10.0
-    use_waypoints: bool = True
-    waypoints: WaypointOptions = field(default_factory=WaypointOptions)
-    motion: MotionCheckOptions = field(default_factory=MotionCheckOptions)
-
-    def __post_init__(self) -> None:
-        if self.verify_factor is not None:
-            number_in_range(self.verify_factor, 1.0, 10_000.0, "verify_factor")
-        for name, kind in (("waypoints", WaypointOptions), ("motion", MotionCheckOptions)):
-            if not isinstance(getattr(self, name), kind):
-                raise InvalidInputError(
-                    f"{name} must be a {kind.__name__}, got {type(getattr(self, name)).__name__}",
-                    received=type(getattr(self, name)).__name__,
-                    expected=kind.__name__,
-                )
 
 
 def _verified_choice(
@@ -102,21 +74,30 @@ def _verified_choice(
 
 
 def plan(task: Task, options: PlannerOptions | None = None) -> Plan:
-    """Plan a motion that keeps the target in view.
+    """Plan a motion that keeps the target in view, trying the strategies in order.
+
+    ``direct`` (the nearest IK solution whose direct motion is visible, eq. 7), then, when
+    none is and waypoints are allowed, ``ibvs`` (the paper's virtual IBVS and eq. 13
+    recursion), ``constrained_ibvs`` and ``sampling`` (see
+    :class:`visway.planning.options.PlannerOptions`), until one returns a plan whose
+    margin over the whole motion is proven ``>= 0`` and which passes the re-check.
+    Deterministic for a given ``options.seed`` (unless the time budget cuts a search short).
 
     Args:
         task: The validated task.
         options: Planner settings.
 
     Returns:
-        A plan whose every sample keeps the target in view (``plan.visible`` is True).
+        The plan; ``plan.strategy`` names the strategy that found it and ``plan.attempts``
+        what each one tried ended with.
 
     Raises:
         UnreachablePoseError: The desired flange pose has no IK solution.
-        NoVisiblePlanError: No motion keeping the target in view was found; ``partial``
-            holds the candidates (or the IBVS run when that failed).
+        NoVisiblePlanError: No strategy found a visible motion; ``partial`` holds the
+            candidates and the attempts (``reason`` is the last strategy's).
     """
     options = options or PlannerOptions()
+    started = time.perf_counter()
     robot, camera = task.robot, task.camera
     chain = task.pose_chain()
     checker = task.checker()
@@ -125,40 +106,115 @@ def plan(task: Task, options: PlannerOptions | None = None) -> Plan:
     candidates, trajectories = evaluate_candidates(
         task.q_initial, solutions, robot.limits, interpolator, checker, camera.fps
     )
-    chosen, margin, verification, candidates = _verified_choice(
-        task, candidates, interpolator, checker, options
-    )
-    if chosen is not None:
-        return Plan(
-            task_name=task.name,
-            interpolation=task.interpolation,
-            waypoints=np.stack([task.q_initial, chosen.q]),
-            trajectory=trajectories[chosen.index],
-            candidates=candidates,
-            chosen_index=chosen.index,
-            visible=True,
-            min_margin_px=margin.min_margin_px if margin is not None else np.nan,
-            object_in_base=chain.object_in_base,
-            verification=verification,
-            margin=margin,
+    attempts: list[StrategyAttempt] = []
+    if "direct" in options.strategies:
+        chosen, margin, verification, candidates = _verified_choice(
+            task, candidates, interpolator, checker, options
         )
-    in_limits = [c for c in candidates if c.within_limits]
-    if not options.use_waypoints or not in_limits:
+        elapsed = time.perf_counter() - started
+        if chosen is not None and margin is not None:
+            attempts.append(StrategyAttempt("direct", "planned", "", elapsed))
+            return Plan(
+                task_name=task.name,
+                interpolation=task.interpolation,
+                waypoints=np.stack([task.q_initial, chosen.q]),
+                trajectory=trajectories[chosen.index],
+                candidates=candidates,
+                chosen_index=chosen.index,
+                visible=True,
+                min_margin_px=margin.min_margin_px,
+                object_in_base=chain.object_in_base,
+                verification=verification,
+                margin=margin,
+                strategy="direct",
+                attempts=tuple(attempts),
+                seed=options.seed,
+                planning_time_s=elapsed,
+            )
+        in_limits = [c for c in candidates if c.within_limits]
         reason = "no_candidate_in_limits" if not in_limits else "all_candidates_lose_target"
-        raise NoVisiblePlanError(
-            f"none of the {len(candidates)} IK solutions keeps the target in view "
-            f"({len(in_limits)} within joint limits)",
-            reason=reason,
-            partial=candidates,
-            received=[c.verdict for c in candidates],
-            expected="at least one visible candidate",
+        attempts.append(
+            StrategyAttempt(
+                "direct",
+                reason,
+                f"none of the {len(candidates)} IK solutions keeps the target in view "
+                f"({len(in_limits)} within joint limits)",
+                elapsed,
+            )
         )
-    return plan_with_waypoints(
-        task,
-        candidates,
-        interpolator,
-        checker,
-        options.verify_factor,
-        options.waypoints,
-        options.motion,
+    later = [s for s in options.strategies if s != "direct"]
+    if not options.use_waypoints or not later or not any(c.within_limits for c in candidates):
+        _fail(candidates, attempts)
+    edges = EdgeChecker(checker, interpolator, robot.limits, camera.fps, options.motion)
+    deadline = time.perf_counter() + options.time_budget_s
+    for name in later:
+        t0 = time.perf_counter()
+        if t0 > deadline:
+            attempts.append(StrategyAttempt(name, "time_budget_exhausted", "not started", 0.0))
+            continue
+        try:
+            if name == "sampling":
+                result = sampling_plan(task, candidates, edges, options, deadline)
+            else:
+                result = ibvs_plan(task, candidates, edges, options, name == "constrained_ibvs")
+        except NoVisiblePlanError as exc:
+            attempts.append(StrategyAttempt(name, exc.reason, str(exc), time.perf_counter() - t0))
+            if (
+                isinstance(exc.partial, tuple)
+                and exc.partial
+                and isinstance(exc.partial[0], Candidate)
+            ):
+                candidates = exc.partial
+            continue
+        attempts.append(StrategyAttempt(name, "planned", "", time.perf_counter() - t0))
+        sparser_possible = name != "sampling" and "sampling" in options.strategies
+        if options.shorten and result.waypoint_count > 3 and sparser_possible:
+            result, name = _sparser(task, candidates, edges, options, deadline, result, name)
+            if name == "sampling":
+                attempts.append(
+                    StrategyAttempt("sampling", "planned", "a sparser plan (informed)", 0.0)
+                )
+        return replace(
+            result,
+            strategy=name,
+            attempts=tuple(attempts),
+            seed=options.seed,
+            planning_time_s=time.perf_counter() - started,
+        )
+    _fail(candidates, attempts)
+
+
+def _sparser(
+    task: Task,
+    candidates: tuple[Candidate, ...],
+    edges: EdgeChecker,
+    options: PlannerOptions,
+    deadline: float,
+    result: Plan,
+    name: str,
+) -> tuple[Plan, str]:
+    """Look for a sparser plan than an IBVS strategy's (informed candidates only).
+
+    Within the budget; whichever plan has fewer waypoints is kept.
+    """
+    try:
+        other = sampling_plan(task, candidates, edges, options, deadline, rrt=False)
+    except NoVisiblePlanError:
+        return result, name
+    if other.waypoint_count < result.waypoint_count:
+        return other, "sampling"
+    return result, name
+
+
+def _fail(candidates: tuple[Candidate, ...], attempts: list[StrategyAttempt]) -> NoReturn:
+    tried = "; ".join(f"{a.strategy}: {a.outcome}" for a in attempts) or "nothing"
+    last = attempts[-1] if attempts else None
+    raise NoVisiblePlanError(
+        f"no visible plan ({tried})" + (f"; {last.detail}" if last and last.detail else ""),
+        reason=last.outcome if last else "no_strategy",
+        partial=candidates
+        if len(attempts) <= 1
+        else {"candidates": candidates, "attempts": tuple(attempts)},
+        received=[a.outcome for a in attempts],
+        expected="a strategy that plans",
     )

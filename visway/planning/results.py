@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from visway.planning.motion_check import MotionMargin
 from visway.trajectory import Trajectory
 from visway.typing import FloatArray
 
-__all__ = ["Candidate", "IbvsSummary", "Plan", "Verification"]
+__all__ = [
+    "Candidate",
+    "IbvsSummary",
+    "Plan",
+    "StrategyAttempt",
+    "Verification",
+]
 
 
 #: Verdict labels of a candidate.
@@ -92,6 +98,31 @@ class Verification:
     passed: bool
 
 
+class StrategyAttempt(NamedTuple):
+    """What one planning strategy ended with.
+
+    Attributes:
+        strategy: ``direct``, ``ibvs``, ``constrained_ibvs`` or ``sampling``.
+        outcome: ``planned`` or the failure reason (e.g. ``ibvs_joint_limit``).
+        detail: One line for people.
+        time_s: Wall time spent [s].
+    """
+
+    strategy: str
+    outcome: str
+    detail: str
+    time_s: float
+
+    def to_dict(self) -> dict[str, object]:
+        """The plan-file form."""
+        return {
+            "strategy": self.strategy,
+            "outcome": self.outcome,
+            "detail": self.detail,
+            "time_s": self.time_s,
+        }
+
+
 @dataclass(frozen=True, eq=False)
 class Plan:
     """A motion to send to the controller, and the evidence that it keeps the target in view.
@@ -110,6 +141,11 @@ class Plan:
         ibvs: Summary of the virtual IBVS run, when waypoints were needed.
         verification: Re-check at a higher rate, when run.
         margin: How the margin over the whole motion was established.
+        strategy: The strategy that found the plan (``direct``, ``ibvs``,
+            ``constrained_ibvs``, ``sampling``).
+        attempts: What every strategy tried ended with, in order (the last one succeeded).
+        seed: The seed of the randomised strategies.
+        planning_time_s: Wall time of :func:`visway.planning.plan` [s].
     """
 
     task_name: str
@@ -125,6 +161,10 @@ class Plan:
     verification: Verification | None = None
     extra: dict[str, Any] = field(default_factory=dict, repr=False)
     margin: MotionMargin | None = None
+    strategy: str = "direct"
+    attempts: tuple[StrategyAttempt, ...] = ()
+    seed: int = 0
+    planning_time_s: float = float("nan")
 
     @property
     def waypoint_count(self) -> int:

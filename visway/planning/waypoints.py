@@ -164,6 +164,7 @@ def plan_with_waypoints(
     verify_factor: float | None,
     options: WaypointOptions | None = None,
     motion: MotionCheckOptions | None = None,
+    ibvs: IbvsResult | None = None,
 ) -> Plan:
     """Find sparse waypoints on a virtual IBVS path that keep the target in view.
 
@@ -179,6 +180,8 @@ def plan_with_waypoints(
         verify_factor: Re-check factor for the final motion (None skips it).
         options: Recursion settings.
         motion: Settings of the continuous-motion margin.
+        ibvs: A virtual IBVS run to place the waypoints on (e.g. the constrained one);
+            default: run the paper's IBVS with ``options.ibvs``.
 
     Returns:
         The plan (``plan.visible`` True, ``plan.ibvs`` filled).
@@ -192,15 +195,16 @@ def plan_with_waypoints(
     robot, camera = task.robot, task.camera
     chain = task.pose_chain()
     target_xy = desired_normalised_points(camera, task.target, task.object_in_camera_desired)
-    ibvs = run_ibvs(
-        robot,
-        camera,
-        checker.points_in_base,
-        target_xy,
-        chain.camera_in_base_desired,
-        task.q_initial,
-        opts.ibvs,
-    )
+    if ibvs is None:
+        ibvs = run_ibvs(
+            robot,
+            camera,
+            checker.points_in_base,
+            target_xy,
+            chain.camera_in_base_desired,
+            task.q_initial,
+            opts.ibvs,
+        )
     if not ibvs.converged:
         raise NoVisiblePlanError(
             f"virtual IBVS did not converge: {ibvs.outcome} at iteration {ibvs.iterations} "
