@@ -6,7 +6,7 @@
   ``visway`` console script (the live preview is started, fetched and stopped);
 * every script in ``examples/python/`` runs headless.
 
-Each runs in a scratch folder that holds links to the repository's ``examples/`` and
+Each runs in a scratch folder that holds links to the repository's ``examples/``, ``tests/`` and
 ``urdf/``, so relative paths in the docs resolve as they do for a user at the repo root.
 """
 
@@ -51,7 +51,7 @@ PYTHON_BLOCKS = [
 
 @pytest.fixture()
 def workdir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    for name in ("examples", "urdf"):
+    for name in ("examples", "urdf", "tests"):
         (tmp_path / name).symlink_to(ROOT / name, target_is_directory=True)
     (tmp_path / "out").mkdir()
     monkeypatch.chdir(tmp_path)

@@ -340,3 +340,15 @@ def test_check_refuses_a_file_that_overstates_its_margin(tmp_path: Path) -> None
     assert check_plan(load_plan_file(path)).passed
     result = check_plan(load_plan_file(_edited(path, tmp_path / "x.json", min_margin_px=400.0)))
     assert not result.margin_claim_holds and not result.passed
+
+
+def test_edge_kernel_matches_the_sampled_margins() -> None:
+    task = make_task()
+    checker = task.checker()
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        qa = task.q_initial + rng.uniform(-0.2, 0.2, 6)
+        qb = qa + rng.uniform(-0.3, 0.3, 6)
+        count = int(rng.integers(1, 60))
+        q = qa + np.linspace(0.0, 1.0, count + 1)[:, None] * (qb - qa)
+        assert checker.edge_min_margin(qa, qb, count) == checker.margins(q).min()

@@ -1286,3 +1286,20 @@ def margin_lower(geometry, q, order, types, coupling, near):
                     low = m
             out[k, side] = low
     return out
+
+
+@njit(cache=True)
+def edge_min_margin(chain, qa, qb, count, points, cam):
+    """Smallest margin [px] at ``count + 1`` evenly spaced joints on the segment ``qa -> qb``.
+
+    The cheap edge test of the joint-space search: one call, no Python object per edge,
+    through the blocked margin kernel (about 5x faster per sample than the per-sample chain
+    product here).
+    """
+    n = qa.shape[0]
+    q = np.empty((count + 1, n))
+    for k in range(count + 1):
+        s = k / count
+        for i in range(n):
+            q[k, i] = qa[i] + s * (qb[i] - qa[i])
+    return margins_along(chain, q, points, cam).min()

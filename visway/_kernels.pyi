@@ -144,3 +144,11 @@ def margin_lower(
     coupling: FloatArray,
     near: float,
 ) -> FloatArray: ...
+def edge_min_margin(
+    chain: Chain | ChainTuple,
+    qa: FloatArray,
+    qb: FloatArray,
+    count: int,
+    points: FloatArray,
+    cam: Intrinsics | IntrinsicsTuple,
+) -> float: ...

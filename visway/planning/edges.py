@@ -120,6 +120,10 @@ class EdgeChecker:
     def quick(self, qa: FloatArray, qb: FloatArray) -> bool:
         """The cheap edge test: sampled path within limits, every sample above the floor."""
         self.quick_calls += 1
+        if self.interpolator.name in _LINE:  # a box is convex: the line stays in the limits
+            span = float(np.max(np.abs(np.asarray(qb) - np.asarray(qa)), initial=0.0))
+            count = max(1, math.ceil(span / self.step_rad))
+            return self.checker.edge_min_margin(qa, qb, count) >= self.floor_px
         samples = self.path_samples(qa, qb)
         if samples is None:
             return False

@@ -156,6 +156,22 @@ class VisibilityChecker:
         )
         return out
 
+    def edge_min_margin(self, qa: FloatArray, qb: FloatArray, count: int) -> float:
+        """Smallest margin [px] at ``count + 1`` evenly spaced joints from ``qa`` to ``qb`` (n,).
+
+        One kernel call, no arrays built in Python: the joint-space search's edge test.
+        """
+        return float(
+            _kernels.edge_min_margin(
+                self._chain,
+                np.ascontiguousarray(qa, dtype=np.float64),
+                np.ascontiguousarray(qb, dtype=np.float64),
+                max(int(count), 1),
+                self.points_in_base,
+                self._intrinsics,
+            )
+        )
+
     def report(self, q: Any) -> VisibilityReport:
         """Visibility verdict for joint samples ``q`` (N, n) [rad]."""
         return VisibilityReport.from_margins(self.margins(q))
