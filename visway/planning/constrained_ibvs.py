@@ -1,27 +1,33 @@
 """Constrained virtual IBVS (issue 12, strategy 3): one small QP per iteration.
 
 The image-space servo of eq. (9) becomes the least-squares objective of a quadratic
-program in the joint step ``dq`` (n,) [rad]; joint limits and the image border become
-velocity dampers (Faverjon and Tournassoux) instead of failure conditions::
+program in the joint step ``dq`` (n,) [rad], and the joint limits and the image border
+become velocity dampers (Faverjon and Tournassoux) instead of failure conditions::
 
-    minimise    (1/P) || L J dq + gain dt e ||^2 + regularisation ||dq||^2
+    minimise    (1/P) ||L J dq + gain dt e||^2 + regularisation ||dq||^2
+                + w ||J dq - dt v_pose||^2
     subject to  |dq_j| <= max_joint_step_rad
-                dq_j >= -joint_damper (q_j - lower_j - s_q)   when q_j - lower_j < d_q
-                dq_j <=  joint_damper (upper_j - q_j - s_q)   when upper_j - q_j < d_q
-                grad_m . dq >= -image_damper (m - s_m)          when m < d_m
+                dq_j >= -joint_damper (q_j - lower_j - s_q)   where q_j - lower_j < d_q
+                dq_j <=  joint_damper (upper_j - q_j - s_q)   where upper_j - q_j < d_q
+                grad_m . dq >= -image_damper (m - s_m)          where m < d_m
 
-with ``e`` (2P,) and ``L`` (2P, 6) the normalised image error and stacked interaction
-matrix of eq. (12) (as in :mod:`visway.planning.ibvs`), ``J`` (6, n) the camera-frame
-Jacobian, ``m`` [px] the distance of one vertex to one of the four border lines (the
-``camera.margin_px`` border already subtracted) and ``grad_m`` its gradient from the
-pixel Jacobian ``f L_i J``. ``d`` is an influence distance and ``s`` a safety distance;
-``joint_damper = xi / (d - s)`` in Faverjon-Tournassoux terms, so a distance shrinks by at
-most that fraction of its slack per step and never crosses its safety distance (exactly
-for the joints, to first order for the image). An infeasible QP is relaxed step by step
-(:data:`RELAXATIONS`) and the level is recorded for every step.
+``e`` (2P,) and ``L`` (2P, 6) are the normalised image error and the stacked interaction
+matrix of eq. (12), as in :mod:`visway.planning.ibvs`; ``J`` (6, n) is the camera-frame
+Jacobian. ``m`` [px] is the distance of one vertex to one of the four border lines (the
+``camera.margin_px`` border already subtracted) and ``grad_m`` its gradient from the pixel
+Jacobian ``f L_i J``. ``d`` is an influence distance and ``s`` a safety distance; in
+Faverjon-Tournassoux terms ``xi = damper (d - s)``: a distance loses at most that fraction
+of its slack per step and never crosses its safety distance (exactly for the joints, to
+first order for the image). The image safety distance of a vertex stays below half its
+margin in the desired image, so the barrier never keeps a vertex from its goal. The pose
+term (``v_pose`` the position-based twist towards the desired camera pose) fades in below
+``pose_blend_px`` of RMS error, where the image alone pins down the pose weakly.
 
-The loop ends with the outcomes of :data:`visway.planning.ibvs.IBVS_OUTCOMES`, tested in
-the same order and with the same tolerances as the kernel of the paper's IBVS.
+An infeasible QP is relaxed step by step (:data:`RELAXATIONS`); the level of every step is
+recorded. The loop ends with the outcomes of :data:`visway.planning.ibvs.IBVS_OUTCOMES`,
+tested in the kernel's order with its tolerances, with one difference: with the pose term
+on, an image matched to ``tol_px`` whose camera is not yet at the desired pose goes on
+(the paper's loop stops there with ``local_minimum``).
 """
 
 from __future__ import annotations
@@ -30,11 +36,12 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import daqp  # type: ignore[import-not-found,import-untyped,unused-ignore]
+import daqp
 import numpy as np
+import pinocchio as pin
 
 from visway._checks import integer_at_least, number_in_range, positive_number
-from visway.errors import InvalidInputError
+from visway.errors import InvalidInputError, ShapeError
 from visway.geometry import as_transform
 from visway.kinematics.robot import Robot
 from visway.planning.ibvs import IBVS_OUTCOMES, IbvsResult
@@ -85,6 +92,9 @@ class ConstrainedIbvsOptions:
         max_joint_step_rad: Bound on every joint's change in one step [rad].
         regularisation: Weight of ``||dq||^2`` [1/rad^2] against the mean squared
             normalised image residual; plays the role of the DLS damping.
+        pose_weight: Weight of the pose term (its residual in m and rad) at zero image
+            error; 0 turns it off and restores the paper's convergence test.
+        pose_blend_px: The pose term fades in linearly below this RMS pixel error [px].
     """
 
     gain: float = 1.0
@@ -97,53 +107,57 @@ class ConstrainedIbvsOptions:
     stall_ratio: float = 0.999
     diverge_ratio: float = 10.0
     joint_influence_rad: float = 0.2
-    joint_safety_rad: float = 0.02
+    joint_safety_rad: float = 1e-3
     joint_damper: float = 0.1
     image_influence_px: float = 30.0
     image_safety_px: float = 2.0
     image_damper: float = 0.1
     max_joint_step_rad: float = 0.05
     regularisation: float = 1e-4
+    pose_weight: float = 1.0
+    pose_blend_px: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in (
-            "gain",
-            "dt",
-            "tol_px",
-            "tol_position_m",
-            "tol_rotation_rad",
-            "stall_ratio",
-            "diverge_ratio",
-            "joint_influence_rad",
-            "image_influence_px",
-            "regularisation",
-        ):
-            value = positive_number(getattr(self, name), f"constrained IBVS {name}")
+        for name, high, unit, zero_ok in _RANGES:
+            label = f"constrained IBVS {name}"
+            value = number_in_range(getattr(self, name), 0.0, high, label, unit)
+            if not zero_ok:
+                positive_number(value, label)
             object.__setattr__(self, name, value)
         for name in ("max_iterations", "stall_window"):
             integer_at_least(getattr(self, name), 1, f"constrained IBVS {name}")
-        for name, high, unit in (
-            ("joint_safety_rad", math.pi, "rad"),
-            ("image_safety_px", 1e4, "px"),
-            ("joint_damper", 1.0, ""),
-            ("image_damper", 1.0, ""),
-            ("max_joint_step_rad", math.pi, "rad"),
-        ):
-            value = number_in_range(getattr(self, name), 0.0, high, f"constrained IBVS {name}", unit)
-            object.__setattr__(self, name, value)
-        for name in ("joint_damper", "image_damper", "max_joint_step_rad"):
-            positive_number(getattr(self, name), f"constrained IBVS {name}")
-        for kind in ("joint", "image"):
-            unit = "rad" if kind == "joint" else "px"
-            influence = getattr(self, f"{kind}_influence_{unit}")
-            safety = getattr(self, f"{kind}_safety_{unit}")
-            if not influence > safety:
+        for kind, unit in (("joint", "rad"), ("image", "px")):
+            far = getattr(self, f"{kind}_influence_{unit}")
+            near = getattr(self, f"{kind}_safety_{unit}")
+            if not far > near:
                 raise InvalidInputError(
-                    f"constrained IBVS {kind}_influence_{unit} ({influence:g}) must exceed "
-                    f"{kind}_safety_{unit} ({safety:g})",
-                    received={"influence": influence, "safety": safety},
+                    f"constrained IBVS {kind} influence ({far:g} {unit}) must exceed its "
+                    f"safety distance ({near:g} {unit})",
+                    received={"influence": far, "safety": near},
                     expected="influence > safety",
                 )
+
+
+#: Float settings: name, largest plausible value, unit, whether 0 is allowed (else > 0).
+_RANGES = (
+    ("gain", 1e6, "1/s", False),
+    ("dt", 10.0, "s", False),
+    ("tol_px", 1e4, "px", False),
+    ("tol_position_m", 10.0, "m", False),
+    ("tol_rotation_rad", math.pi, "rad", False),
+    ("stall_ratio", 1e3, "", False),
+    ("diverge_ratio", 1e6, "", False),
+    ("joint_influence_rad", 2 * math.pi, "rad", False),
+    ("joint_safety_rad", math.pi, "rad", True),
+    ("joint_damper", 1.0, "", False),
+    ("image_influence_px", 1e4, "px", False),
+    ("image_safety_px", 1e4, "px", True),
+    ("image_damper", 1.0, "", False),
+    ("max_joint_step_rad", math.pi, "rad", False),
+    ("regularisation", 1e6, "1/rad^2", False),
+    ("pose_weight", 1e6, "", True),
+    ("pose_blend_px", 1e4, "px", False),
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,8 +170,8 @@ class ConstrainedIbvsResult(IbvsResult):
         relaxation: (K - 1,) relaxation level (index into :data:`RELAXATIONS`) of each step.
     """
 
-    margin_px: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
-    relaxation: IntArray = field(default_factory=lambda: np.empty(0, np.int64), repr=False)
+    margin_px: FloatArray = field(repr=False)
+    relaxation: IntArray = field(repr=False)
 
     @property
     def relaxed_steps(self) -> int:
@@ -189,67 +203,95 @@ class _Servo:
         camera: Camera,
         points_in_base: FloatArray,
         target_xy: FloatArray,
+        camera_in_base_desired: Any,
         opts: ConstrainedIbvsOptions,
     ) -> None:
         self.robot, self.camera, self.opts = robot, camera, opts
+        self.desired = as_transform(camera_in_base_desired, "camera_in_base_desired")
+        self.pose_w = 0.0
         self.points = np.ascontiguousarray(points_in_base, dtype=np.float64)
         self.target = np.ascontiguousarray(target_xy, dtype=np.float64)
         self.P = self.points.shape[0]
+        if self.points.shape != (self.P, 3) or self.target.shape != (self.P, 2):
+            raise ShapeError(
+                f"points_in_base must be (P, 3) and target_xy (P, 2), got "
+                f"{self.points.shape} and {self.target.shape}",
+                received=(self.points.shape, self.target.shape),
+                expected=(("P", 3), ("P", 2)),
+            )
         self.n = robot.dof
         self.lower, self.upper = robot.limits.lower, robot.limits.upper
         self.L = np.zeros((2 * self.P, 6))
+        self.e = np.empty(2 * self.P)
+        self.zero = np.zeros(self.P)
+        self.m = np.empty((self.P, 4))
+        self.pixel = np.tile([camera.fx, camera.fy], self.P)
         self.reg = opts.regularisation * np.eye(self.n)
-        self.scale = np.array([camera.fx, -camera.fx, camera.fy, -camera.fy])
+        # d(distance)/d(x, y) of the four border lines: +-fx on x, +-fy on y
+        self.sign_f = np.array([camera.fx, -camera.fx, camera.fy, -camera.fy])
         self.box_lo = np.full(self.n, -opts.max_joint_step_rad)
         self.box_hi = np.full(self.n, opts.max_joint_step_rad)
+        # a vertex's safety distance stays below its margin in the desired image
+        u = camera.fx * self.target[:, 0] + camera.cx
+        v = camera.fy * self.target[:, 1] + camera.cy
+        goal = self._border_distances(u, v, np.empty((self.P, 4)))
+        self.safety = np.minimum(opts.image_safety_px, 0.5 * np.maximum(goal, 0.0))
 
-    def measure(self, q: FloatArray) -> tuple[float, float, bool, float]:
-        """Project at ``q``: ``(rms_px, margin_px, behind, sigma_min)``; fills the buffers."""
+    def _border_distances(self, u: FloatArray, v: FloatArray, out: FloatArray) -> FloatArray:
+        """Distances (P, 4) [px] of pixels ``u``, ``v`` (P,) to the four border lines."""
+        cam, mg = self.camera, self.camera.margin_px
+        out[:, 0] = u - mg
+        out[:, 1] = cam.width - mg - u
+        out[:, 2] = v - mg
+        out[:, 3] = cam.height - mg - v
+        return out
+
+    def measure(self, q: FloatArray, jacobian: FloatArray) -> tuple[float, float, bool]:
+        """Project at ``q`` and fill the buffers: ``(rms_px, margin_px, behind)``.
+
+        Args:
+            q: (n,) joints [rad].
+            jacobian: (6, n) buffer that receives the camera Jacobian at ``q``.
+        """
         cam = self.camera
         pose = self.robot.camera_pose(q)
         self.R, self.p = pose[:3, :3], pose[:3, 3]
         pts = (self.points - self.p) @ self.R
         depth = pts[:, 2]
-        behind = bool(np.any(depth <= cam.near_m))
+        behind = bool((depth <= cam.near_m).any())
         z = np.maximum(depth, cam.near_m)
         x, y = pts[:, 0] / z, pts[:, 1] / z
-        u, v = cam.fx * x + cam.cx, cam.fy * y + cam.cy
-        mg = cam.margin_px
-        self.m = np.stack([u - mg, cam.width - mg - u, v - mg, cam.height - mg - v], axis=1)
-        ex, ey = x - self.target[:, 0], y - self.target[:, 1]
-        self.e = np.stack([ex, ey], axis=1).reshape(-1)
-        rms = math.sqrt(float(np.sum((ex * cam.fx) ** 2 + (ey * cam.fy) ** 2)) / self.P)
-        iz, L = 1.0 / z, self.L
-        L[0::2, 0] = -iz
-        L[0::2, 2] = x * iz
-        L[0::2, 3] = x * y
-        L[0::2, 4] = -(1.0 + x * x)
-        L[0::2, 5] = y
-        L[1::2, 1] = -iz
-        L[1::2, 2] = y * iz
-        L[1::2, 3] = 1.0 + y * y
-        L[1::2, 4] = -x * y
-        L[1::2, 5] = -x
-        self.J = self.robot.camera_jacobian(q)
-        gram = self.J @ self.J.T if self.n >= 6 else self.J.T @ self.J
-        sigma = math.sqrt(max(float(np.linalg.eigvalsh(gram)[0]), 0.0))
-        return rms, float(np.min(self.m)), behind, sigma
+        self._border_distances(cam.fx * x + cam.cx, cam.fy * y + cam.cy, self.m)
+        e = self.e
+        np.subtract(x, self.target[:, 0], out=e[0::2])
+        np.subtract(y, self.target[:, 1], out=e[1::2])
+        rms = math.sqrt(float(((e * self.pixel) ** 2).sum()) / self.P)
+        iz, xy, zero = 1.0 / z, x * y, self.zero
+        self.L[0::2] = np.stack([-iz, zero, x * iz, xy, -(1.0 + x * x), y], axis=1)
+        self.L[1::2] = np.stack([zero, -iz, y * iz, 1.0 + y * y, -xy, -x], axis=1)
+        jacobian[:] = self.robot.camera_jacobian(q)
+        self.J = jacobian
+        self.pose_w = self.opts.pose_weight * max(0.0, 1.0 - rms / self.opts.pose_blend_px)
+        return rms, float(self.m.min()), behind
 
-    def pose_error(self, desired: FloatArray) -> tuple[float, float]:
-        """Distance [m] and angle [rad] from the measured camera pose to ``desired`` (4, 4)."""
-        perr = float(np.linalg.norm(self.p - desired[:3, 3]))
-        cos = (float(np.sum(self.R * desired[:3, :3])) - 1.0) / 2.0
-        return perr, math.acos(min(1.0, max(-1.0, cos)))
+    def at_desired_pose(self) -> bool:
+        """Whether the measured camera pose is within tolerance of the desired one."""
+        perr = float(np.linalg.norm(self.p - self.desired[:3, 3]))
+        cos = (float(np.sum(self.R * self.desired[:3, :3])) - 1.0) / 2.0
+        angle = math.acos(min(1.0, max(-1.0, cos)))
+        return perr < self.opts.tol_position_m and angle < self.opts.tol_rotation_rad
 
     def step(self, q: FloatArray) -> QpStep:
         """Solve the step's QP at ``q`` (after :meth:`measure` at ``q``), relaxing if needed."""
-        o, n = self.opts, self.n
-        LJ = self.L @ self.J
-        H = LJ.T @ LJ
-        H *= 1.0 / self.P
-        H += self.reg
-        f = LJ.T @ self.e
-        f *= o.gain * o.dt / self.P
+        o, LJ = self.opts, self.L @ self.J
+        H = LJ.T @ LJ / self.P + self.reg
+        f = (o.gain * o.dt / self.P) * (LJ.T @ self.e)
+        if self.pose_w > 0.0:
+            # pull towards the desired pose near convergence: ||J dq - dt v_pose||^2
+            Rd, pd = self.desired[:3, :3], self.desired[:3, 3]
+            twist = np.concatenate([self.R.T @ (self.p - pd), pin.log3(Rd.T @ self.R)])
+            H += self.pose_w * (self.J.T @ self.J)
+            f += (self.pose_w * o.gain * o.dt) * (self.J.T @ twist)
         # joint velocity dampers inside the box
         slack_lo = q - self.lower - o.joint_safety_rad
         slack_hi = self.upper - q - o.joint_safety_rad
@@ -263,23 +305,23 @@ class _Servo:
         near = self.m < o.image_influence_px
         rows = np.nonzero(near)
         m = self.m[near]
-        grad = LJ[2 * rows[0] + rows[1] // 2] * self.scale[rows[1]][:, None]
-        slack = m - o.image_safety_px
-        for level in range(len(RELAXATIONS)):
-            if level == 0:
-                A, b = grad, -o.image_damper * slack
-            elif level == 1:
-                A, b = grad, -np.maximum(m, 0.0)
-            elif level == 2:
-                A, b = grad[:0], m[:0]
-            else:
-                A, b, lo, hi = grad[:0], m[:0], self.box_lo, self.box_hi
-            bl = np.concatenate([lo, b])
-            bu = np.concatenate([hi, np.full(b.shape[0], _INF)])
+        grad = LJ[2 * rows[0] + rows[1] // 2] * self.sign_f[rows[1]][:, None]
+        slack = m - self.safety[near]
+        none = grad[:0], m[:0]
+        for level, (A, b, low, high) in enumerate(  # one per entry of RELAXATIONS
+            (
+                (grad, -o.image_damper * slack, lo, hi),
+                (grad, -np.maximum(m, 0.0), lo, hi),
+                (*none, lo, hi),
+                (*none, self.box_lo, self.box_hi),
+            )
+        ):
+            bl = np.concatenate([low, b])
+            bu = np.concatenate([high, np.full(b.shape[0], _INF)])
             dq, _, flag, _ = daqp.solve(H, f, np.ascontiguousarray(A), bu, bl)
-            if flag > 0 and np.all(np.isfinite(dq)):
+            if flag > 0 and math.isfinite(float(dq.sum())):
                 return QpStep(np.asarray(dq, dtype=np.float64), level, int(A.shape[0]))
-        return QpStep(np.zeros(n), len(RELAXATIONS) - 1, 0)  # pragma: no cover - box-only QP
+        return QpStep(np.zeros(self.n), len(RELAXATIONS) - 1, 0)  # pragma: no cover
 
 
 def constrained_ibvs_step(
@@ -287,6 +329,7 @@ def constrained_ibvs_step(
     camera: Camera,
     points_in_base: FloatArray,
     target_xy: FloatArray,
+    camera_in_base_desired: Any,
     q: FloatArray,
     options: ConstrainedIbvsOptions | None = None,
 ) -> QpStep:
@@ -297,15 +340,17 @@ def constrained_ibvs_step(
         camera: The camera.
         points_in_base: (P, 3) vertices in the base frame [m].
         target_xy: (P, 2) desired normalised image coordinates.
+        camera_in_base_desired: (4, 4) desired camera pose (the pose term near convergence).
         q: (n,) joints [rad].
         options: Loop settings.
 
     Returns:
         The step ``dq`` [rad] and the relaxation it needed.
     """
-    servo = _Servo(robot, camera, points_in_base, target_xy, options or ConstrainedIbvsOptions())
+    opts = options or ConstrainedIbvsOptions()
+    servo = _Servo(robot, camera, points_in_base, target_xy, camera_in_base_desired, opts)
     qv = robot.joints(q)
-    servo.measure(qv)
+    servo.measure(qv, np.empty((6, robot.dof)))
     return servo.step(qv)
 
 
@@ -337,29 +382,29 @@ def run_constrained_ibvs(
         camera Jacobian (K,), margin (K,) [px] and relaxation level (K - 1,) per step.
     """
     o = options or ConstrainedIbvsOptions()
-    desired = as_transform(camera_in_base_desired, "camera_in_base_desired")
-    servo = _Servo(robot, camera, points_in_base, target_xy, o)
+    servo = _Servo(robot, camera, points_in_base, target_xy, camera_in_base_desired, o)
     size = o.max_iterations + 1
     path = np.empty((size, servo.n))
-    rms, sig, margin = np.empty(size), np.empty(size), np.empty(size)
+    rms, margin = np.empty(size), np.empty(size)
+    jacobians = np.empty((size, 6, servo.n))
     relax = np.zeros(size - 1, dtype=np.int64)
     q = robot.joints(q_initial).copy()
     status, k = _OUT["iteration_cap"], 0
     for k in range(size):
         path[k] = q
-        rms[k], margin[k], behind, sig[k] = servo.measure(q)
+        rms[k], margin[k], behind = servo.measure(q, jacobians[k])
         if behind:
             margin[k] = -math.inf
         if not math.isfinite(rms[k]) or rms[k] > o.diverge_ratio * max(rms[0], 1.0):
             status = _OUT["diverged"]
         elif behind or margin[k] < 0.0:
             status = _OUT["target_lost"]
-        elif np.any(q < servo.lower) or np.any(q > servo.upper):
+        elif (q < servo.lower).any() or (q > servo.upper).any():
             status = _OUT["joint_limit"]
-        elif rms[k] < o.tol_px:
-            perr, rerr = servo.pose_error(desired)
-            near = perr < o.tol_position_m and rerr < o.tol_rotation_rad
-            status = _OUT["converged" if near else "local_minimum"]
+        elif rms[k] < o.tol_px and servo.at_desired_pose():
+            status = _OUT["converged"]
+        elif rms[k] < o.tol_px and o.pose_weight == 0.0:
+            status = _OUT["local_minimum"]  # the paper's test; the pose term would go on
         elif k >= o.stall_window and rms[k] > o.stall_ratio * rms[k - o.stall_window]:
             status = _OUT["local_minimum"]
         elif k == o.max_iterations:
@@ -370,8 +415,13 @@ def run_constrained_ibvs(
             q += qp.dq
             continue
         break
+    # smallest singular value of each camera Jacobian, from its (6, 6) or (n, n) Gram matrix
+    jac = jacobians[: k + 1]
+    gram = jac @ jac.transpose(0, 2, 1) if servo.n >= 6 else jac.transpose(0, 2, 1) @ jac
+    sig = np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[:, 0], 0.0))
     arrays = tuple(
-        a[:end].copy() for a, end in zip((path, rms, sig, margin, relax), (k + 1,) * 4 + (k,))
+        a[:end].copy()
+        for a, end in zip((path, rms, sig, margin, relax), (k + 1,) * 4 + (k,), strict=True)
     )
     for arr in arrays:
         arr.setflags(write=False)
