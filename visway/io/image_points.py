@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from visway.errors import InvalidInputError, PointFileError
+from visway.io.atomic import write_atomic
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.pose_estimation import (
@@ -298,11 +299,9 @@ def format_image_points(names: Sequence[str], pixels: Any, digits: int = 3) -> s
 
 
 def write_point_file(path: str | Path, text: str, header_comment: str = "") -> Path:
-    """Write a point CSV document, optionally preceded by ``#`` comment lines."""
-    dest = Path(path)
+    """Write a point CSV document atomically, optionally preceded by ``#`` comment lines."""
     comment = "".join(f"# {line}\n" for line in header_comment.splitlines())
-    dest.write_text(comment + text, encoding="utf-8")
-    return dest
+    return write_atomic(path, comment + text)
 
 
 def load_task_views(

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from visway.errors import PlanFileError, RobotModelError
+from visway.io.atomic import write_atomic
 from visway.io.plan_reader import PLAN_FORMAT, ROBOT_SOURCES, PlanDocument, load_plan_file
 from visway.kinematics.models import KNOWN_ROBOTS, robot_urdf
 from visway.kinematics.robot import A465_URDF, Robot
@@ -174,7 +173,9 @@ def write_plan(
     force: bool = False,
     pose_estimation: ViewEstimates | None = None,
 ) -> Path:
-    """Write ``plan.json`` atomically (temporary file then rename).
+    """Write ``plan.json`` atomically (:func:`visway.io.atomic.write_atomic`).
+
+    The file gets mode ``0o666`` minus the umask, as with any other tool.
 
     Args:
         path: Destination file.
@@ -196,18 +197,7 @@ def write_plan(
             received=str(dest),
             expected="a new path or --force",
         )
-    dest.parent.mkdir(parents=True, exist_ok=True)
     text = json.dumps(
         plan_to_dict(plan, task, pose_estimation=pose_estimation), indent=1, allow_nan=False
     )
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", dir=dest.parent)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text + "\n")
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, dest)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return dest
+    return write_atomic(dest, text + "\n")

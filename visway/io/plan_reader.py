@@ -139,8 +139,9 @@ def load_plan_file(path: str | Path) -> PlanDocument:
     them get the model's).
 
     Raises:
-        PlanFileError: Not a file, not JSON, wrong format tag, missing keys, bad values, or
-            the URDF (or ``example-robot-data`` robot) it names is missing.
+        PlanFileError: Not a file, unreadable (permissions), not JSON, wrong format tag,
+            missing keys, bad values, or the URDF (or ``example-robot-data`` robot) it names
+            is missing.
     """
     file = Path(path)
     if not file.is_file():
@@ -150,7 +151,15 @@ def load_plan_file(path: str | Path) -> PlanDocument:
             expected="an existing visway.plan/1 file",
         )
     try:
-        raw = json.loads(file.read_text())
+        data = file.read_bytes()
+    except OSError as exc:
+        raise PlanFileError(
+            f"cannot read {file}: {exc.strerror or exc}",
+            received=str(file),
+            expected="a readable visway.plan/1 file",
+        ) from exc
+    try:
+        raw = json.loads(data)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise PlanFileError(
             f"{file} is not JSON: {exc}", received=str(file), expected="JSON"

@@ -22,13 +22,12 @@ and :mod:`visway.preview._live`.
 from __future__ import annotations
 
 import html
-import os
-import tempfile
 import webbrowser
 from pathlib import Path
 
 import numpy as np
 
+from visway.io.atomic import write_atomic
 from visway.io.plan_file import PlanDocument, load_plan_file
 from visway.preview._live import LivePreview
 from visway.preview._scene import TARGET_COLOR, PreviewScene, build_scene, candidate_labels
@@ -151,6 +150,8 @@ def write_static_preview(
 ) -> Path:
     """Write the preview of a plan file as one self-contained HTML file (atomically).
 
+    The file gets mode ``0o666`` minus the umask (:func:`visway.io.atomic.write_atomic`).
+
     Args:
         plan_path: The ``visway.plan/1`` file (or a loaded plan document).
         html_path: Destination (overwritten); parent folders are created.
@@ -164,20 +165,7 @@ def write_static_preview(
         PlanFileError: The plan file is invalid or its URDF is missing.
     """
     text = static_html(plan_path, candidates=candidates, autoplay=autoplay)
-    dest = Path(html_path)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", dir=dest.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # a file to share, not a private temporary
-        os.replace(tmp, dest)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return dest
+    return write_atomic(html_path, text)
 
 
 def preview(

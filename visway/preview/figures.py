@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import io
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from visway.io.atomic import write_atomic
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
 
@@ -258,11 +260,16 @@ def save_candidate_summary(
 
 
 def _save(fig, path: str | Path) -> Path:  # type: ignore[no-untyped-def]
-    """Lay out, write (PNG, no timestamp metadata) and close a figure."""
+    """Lay out, write (no timestamp metadata; atomically) and close a figure.
+
+    The format follows the file's suffix (PNG without one), as ``savefig`` does.
+    """
     plt = _pyplot()
     fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return out
+    buffer = io.BytesIO()
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    try:
+        fig.savefig(buffer, format=fmt, dpi=110, metadata={"Software": None})
+    finally:
+        plt.close(fig)
+    return write_atomic(path, buffer.getvalue())
