@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parents[1] / "visway"
 LAYERS: dict[str, int] = {
     "errors": 0,
     "typing": 0,
+    "_numba_cache": 0,
     "_kernels": 1,
     "_checks": 1,
     "geometry": 1,

@@ -19,6 +19,10 @@ Every kernel here has a plain NumPy/Pinocchio twin and a test that they agree;
 
 from __future__ import annotations
 
+# First: choose a writable folder for Numba's cache before numba is imported (a read-only
+# installation); CACHE is False when there is none.
+from visway._numba_cache import CACHE  # isort: skip
+
 import math
 from typing import NamedTuple
 
@@ -155,7 +159,7 @@ class DlsParams(NamedTuple):
         return tuple(self)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _apply_joint(R, p, placement, axis, jtype, qi, tmp):
     # p <- p + R @ placement_t ; R <- R @ placement_R
     for r in range(3):
@@ -202,7 +206,7 @@ def _apply_joint(R, p, placement, axis, jtype, qi, tmp):
             p[r] += (R[r, 0] * axis[0] + R[r, 1] * axis[1] + R[r, 2] * axis[2]) * qi
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _camera_pose(chain, q, R, p, tmp, frames_R, frames_p):
     """Camera pose into R, p; if frames_R has n rows, also the joint frames (after motion)."""
     placements, axes, types, tip = chain
@@ -229,7 +233,7 @@ def _camera_pose(chain, q, R, p, tmp, frames_R, frames_p):
             R[r, c] = tmp[r, c]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def camera_poses(chain, q):
     N = q.shape[0]
     out = np.zeros((N, 4, 4))
@@ -248,7 +252,7 @@ def camera_poses(chain, q):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _in_camera(R, p, points, j):
     """Vertex ``j`` of ``points`` (P, 3) [m] in the camera frame: ``R^T (point - p)`` [m]."""
     dx = points[j, 0] - p[0]
@@ -260,7 +264,7 @@ def _in_camera(R, p, points, j):
     return X, Y, Z
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _pixel_margin(cam, X, Y, Z):
     """Pixel ``(u, v)`` [px] of a camera-frame point [m] and its margin [px] to the border.
 
@@ -273,7 +277,7 @@ def _pixel_margin(cam, X, Y, Z):
     return u, v, min(u - margin, width - margin - u, v - margin, height - margin - v)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _sample_margin(R, p, points, cam):
     """Margin [px] of the camera pose ``(R, p)``: the per-sample form of ``_block_margins``."""
     worst = np.inf
@@ -300,7 +304,7 @@ _KIND_PRISMATIC = 2
 MARGIN_BLOCK = 256
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _joint_kinds(axes, types):
     n = types.shape[0]
     kinds = np.empty(n, dtype=np.int64)
@@ -315,7 +319,7 @@ def _joint_kinds(axes, types):
     return kinds
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=CACHE, inline="always", error_model="numpy")
 def _block_pre(st, kk, pl, i):
     """``p + R t`` and ``R @ placement_R`` of sample ``kk`` (the first half of a joint)."""
     r00 = st[0, kk]
@@ -345,7 +349,7 @@ def _block_pre(st, kk, pl, i):
     return p0, p1, p2, a00, a01, a02, a10, a11, a12, a20, a21, a22
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=CACHE, inline="always", error_model="numpy")
 def _block_joint(st, sc, placements, axes, kind, i, q, start, count):
     """Apply joint ``i`` to the block state ``st`` (rows: R row-major 0-8, p 9-11)."""
     if kind == _KIND_REVOLUTE_Z:
@@ -422,7 +426,7 @@ def _block_joint(st, sc, placements, axes, kind, i, q, start, count):
             st[11, kk] = p2 + (a20 * ax + a21 * ay + a22 * az) * qi
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=CACHE, inline="always", error_model="numpy")
 def _block_margins(chain, kinds, q, start, count, points, cam, st, sc, out):
     """Margins of samples ``q[start:start + count]`` into ``out[start:start + count]``."""
     placements, axes, _, tip = chain
@@ -504,7 +508,7 @@ def _block_margins(chain, kinds, q, start, count, points, cam, st, sc, out):
         out[start + kk] = -np.inf if st[13, kk] != 0.0 else st[12, kk]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=CACHE, error_model="numpy")
 def margins_along(chain, q, points, cam):
     N = q.shape[0]
     out = np.empty(N)
@@ -518,7 +522,7 @@ def margins_along(chain, q, points, cam):
     return out
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=CACHE, parallel=True, error_model="numpy")
 def margins_batch(chain, q, points, cam):
     B = q.shape[0]
     N = q.shape[1]
@@ -536,7 +540,7 @@ def margins_batch(chain, q, points, cam):
     return out
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def project_along(chain, q, points, cam):
     N = q.shape[0]
     P = points.shape[0]
@@ -558,7 +562,7 @@ def project_along(chain, q, points, cam):
     return pixels, depth
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J):
     """Camera pose into R, p and the camera-frame (LOCAL) Jacobian (6, n) into J."""
     _, axes, types, _ = chain
@@ -598,7 +602,7 @@ def _camera_jacobian_into(chain, q, R, p, tmp, frames_R, frames_p, J):
             J[3 + r, i] = R[0, r] * a0 + R[1, r] * a1 + R[2, r] * a2
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def camera_jacobian(chain, q):
     n = chain[0].shape[0]
     R = np.empty((3, 3))
@@ -621,7 +625,7 @@ IBVS_DIVERGED = 4
 IBVS_ITERATION_CAP = 5
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def dls_inverse(J, epsilon, damping_max, use_dls):
     """Damped least-squares inverse (Chiaverini & Siciliano) and the smallest singular value.
 
@@ -651,14 +655,14 @@ def dls_inverse(J, epsilon, damping_max, use_dls):
     return inv, s_min
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _damping(J, epsilon, damping_max, use_dls):
     """Smallest singular value of J (via the smaller Gram matrix) and the DLS damping mu^2."""
     gram = J @ J.T if J.shape[1] >= J.shape[0] else J.T @ J
     return _damping_from_gram(gram, epsilon, damping_max, use_dls)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _damping_from_gram(gram, epsilon, damping_max, use_dls):
     """Like :func:`_damping`, from the Gram matrix ``J J^T`` (or ``J^T J``)."""
     s_min = np.sqrt(max(np.linalg.eigvalsh(gram)[0], 0.0))
@@ -669,7 +673,7 @@ def _damping_from_gram(gram, epsilon, damping_max, use_dls):
     return s_min, mu2
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls):
     """``J^# v`` with the damped least-squares inverse, without an SVD.
 
@@ -693,7 +697,7 @@ def _dls_apply(J, v, s_min, mu2, epsilon, damping_max, use_dls):
     return np.linalg.solve(gram, J.T @ v)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def ibvs_run(chain, cam, params, goal, q0):
     """Virtual IBVS (eqs. 8-12) integrated in joint space from ``q0`` (n,) [rad].
 
@@ -833,7 +837,7 @@ A465_IK_UNREACHABLE = -1
 A465_IK_NOT_CLEAN = -2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _a465_wrap(angle):
     """``angle`` wrapped to ``(-pi, pi]``: CPython's ``math.remainder(angle, 2 pi) + 0.0``."""
     two_pi = 2.0 * np.pi
@@ -850,7 +854,7 @@ def _a465_wrap(angle):
     return wrapped + two_pi if wrapped <= -np.pi else wrapped
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _a465_is_clean(pose, ortho):
     """Finite, last row exactly ``[0, 0, 0, 1]``, rotation orthonormal to ``ortho``, det > 0."""
     if pose[3, 0] != 0.0 or pose[3, 1] != 0.0 or pose[3, 2] != 0.0 or pose[3, 3] != 1.0:
@@ -874,7 +878,7 @@ def _a465_is_clean(pose, ortho):
     return det > 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _a465_arm(q1, q2, q3, d1, a2, d4):
     """``R_03`` rows 0-1, ``(sin, cos)(q2 + q3)`` and the wrist centre [m] (``_arm``)."""
     c1, s1 = np.cos(q1), np.sin(q1)
@@ -896,7 +900,7 @@ def _a465_arm(q1, q2, q3, d1, a2, d4):
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _a465_reproduces(arm, q4, q5, q6, d6, pose, tol):
     """Whether the flange pose of ``arm`` and joints 4-6 matches ``pose`` to ``tol`` (FK check).
 
@@ -933,7 +937,7 @@ def _a465_reproduces(arm, q4, q5, q6, d6, pose, tol):
     return worst <= tol
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def a465_ik_kernel(pose, out, params, check):
     """All verified, distinct A465 IK solutions of a flange pose (4, 4) into ``out`` (8, 6).
 
@@ -1014,7 +1018,7 @@ def a465_ik_kernel(pose, out, params, check):
     return count
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def transform_is_clean(pose, ortho):
     """Whether a (4, 4) pose needs no validation or repair (see ``_a465_is_clean``).
 
@@ -1028,7 +1032,7 @@ def transform_is_clean(pose, ortho):
 # text describes the method); checked against the A465 closed form in the tests.
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _ik_pose_error(R, p, target, e):
     """Flange pose error in the flange frame into ``e`` (6,): ``[R^T dp; log(R^T R*)]``."""
     for r in range(3):
@@ -1044,7 +1048,7 @@ def _ik_pose_error(R, p, target, e):
     _ik_log3(m, e)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _ik_log3(m, e):
     """Rotation vector of the rotation ``m`` (3, 3) into ``e[3:6]`` [rad]."""
     cos = min(1.0, max(-1.0, 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)))
@@ -1073,7 +1077,7 @@ def _ik_log3(m, e):
     e[3], e[4], e[5] = sign * angle * axis[0], sign * angle * axis[1], sign * angle * axis[2]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def ik_dls_runs(chain, params, target, seeds, held):
     """One DLS run per seed row: final joints (S, n), pose errors (S,), iterations (S,).
 
@@ -1145,7 +1149,7 @@ def ik_dls_runs(chain, params, target, seeds, held):
     return out, errors, iterations
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def ik_distinct_rows(q, revolute, tol):
     """Indices of the rows of ``q`` (S, n) that differ from every earlier kept row."""
     S, n = q.shape
@@ -1177,7 +1181,7 @@ def ik_distinct_rows(q, revolute, tol):
 # the geometry of each sample (margin, and per vertex its depth, border distances, pixel scales
 # and distances to the joint origins and axes), computed once per sample, then the bound over
 # each interval from each of its two ends.
-@njit(cache=True)
+@njit(cache=CACHE)
 def margin_geometry(chain, q, points, cam):
     """Per sample (K, 1 + 5P + 2Pn) the geometry of the margin bound.
 
@@ -1230,7 +1234,7 @@ def margin_geometry(chain, q, points, cam):
     return out
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def margin_lower(geometry, q, order, types, coupling, near):
     """Lower bound [px] on the margin over each interval (K - 1, 2), from each end.
 
