@@ -11,10 +11,15 @@ from visway.planning.motion_check import MotionCheckOptions
 __all__ = ["run_check"]
 
 
-def run_check(path: Path, factor: float, tolerance_px: float = 0.5) -> int:
-    """CLI body of ``visway check``; returns the exit code."""
+def run_check(
+    path: Path, factor: float, tolerance_px: float = 0.5, *, urdf: Path | None = None
+) -> int:
+    """CLI body of ``visway check``; returns the exit code.
+
+    ``urdf`` is the plan's URDF where it is now (``--urdf``), for a plan of a URDF robot.
+    """
     motion = MotionCheckOptions(tolerance_px=tolerance_px)
-    doc = load_plan_file(path)
+    doc = load_plan_file(path, urdf=urdf)
     result = check_plan(doc, factor, motion)
     v, m = result.verification, result.margin
     print(f"{path}: {doc.interpolation}, {doc.waypoints.shape[0]} waypoints")

@@ -62,6 +62,7 @@ def _parser() -> argparse.ArgumentParser:
         metavar="PX",
         help="tolerance of the margin over the whole motion [px] (0.01 to 50)",
     )
+    _urdf_option(check)
     preview = sub.add_parser(
         "preview",
         help="show a plan.json live in the browser (Meshcat), or write one HTML file",
@@ -94,7 +95,19 @@ def _parser() -> argparse.ArgumentParser:
     preview.add_argument(
         "--figures", type=Path, default=None, metavar="DIR", help="also write the figures here"
     )
+    _urdf_option(preview)
     return parser
+
+
+def _urdf_option(command: argparse.ArgumentParser) -> None:
+    command.add_argument(
+        "--urdf",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="the plan's URDF where it is now, if it has moved (it must have the SHA-256 "
+        "the plan recorded)",
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -120,7 +133,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "check":
             from visway.cli.check import run_check
 
-            return run_check(args.plan, args.factor, args.tolerance)
+            return run_check(args.plan, args.factor, args.tolerance, urdf=args.urdf)
         if args.command == "preview":
             from visway.cli.preview import run_preview
 
@@ -132,6 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 duration_s=args.duration,
                 candidates=args.candidates,
                 figures=args.figures,
+                urdf=args.urdf,
             )
     except NoVisiblePlanError as exc:
         print(f"visway: no visible plan: {exc}", file=sys.stderr)

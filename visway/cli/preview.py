@@ -29,6 +29,7 @@ def run_preview(
     duration_s: float | None = None,
     candidates: bool = False,
     figures: str | Path | None = None,
+    urdf: str | Path | None = None,
 ) -> int:
     """The ``visway preview`` command: write the HTML file, or serve live until Ctrl-C.
 
@@ -40,15 +41,17 @@ def run_preview(
         duration_s: Stop serving after this many seconds (default: until Ctrl-C).
         candidates: Show the IK candidates as ghost arms.
         figures: Also write the figures into this folder.
+        urdf: The plan's URDF where it is now (``--urdf``), for a plan of a URDF robot.
 
     Returns:
         The exit code (0).
 
     Raises:
-        PlanFileError: The plan file is invalid or its URDF is missing.
+        PlanFileError: The plan file is invalid, or its URDF is missing or not the one
+            the plan was made with.
         PreviewServerError: The server did not start.
     """
-    doc = load_plan_file(plan_path)
+    doc = load_plan_file(plan_path, urdf=urdf)
     if figures is not None:
         for path in save_figures(doc, figures).values():
             print(f"wrote {path}")

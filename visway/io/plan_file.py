@@ -10,6 +10,7 @@ from typing import Any
 from visway.errors import PlanFileError, RobotModelError
 from visway.io.atomic import write_atomic
 from visway.io.plan_reader import PLAN_FORMAT, ROBOT_SOURCES, PlanDocument, load_plan_file
+from visway.io.urdf_files import urdf_record
 from visway.kinematics.models import KNOWN_ROBOTS, robot_urdf
 from visway.kinematics.robot import A465_URDF, Robot
 from visway.planning.results import Plan
@@ -65,26 +66,36 @@ def _joint_order(task: Task) -> list[int] | None:
 
 
 def plan_to_dict(
-    plan: Plan, task: Task, *, pose_estimation: ViewEstimates | None = None
+    plan: Plan,
+    task: Task,
+    *,
+    pose_estimation: ViewEstimates | None = None,
+    plan_dir: str | Path | None = None,
 ) -> dict[str, Any]:
     """The plan as a ``visway.plan/1`` document (JSON-ready dict).
+
+    For a URDF robot (``robot.source = "urdf"``) the document records the URDF's SHA-256
+    and its visual meshes' (:func:`visway.io.urdf_files.urdf_record`), and the URDF's path
+    relative to ``plan_dir`` when it lies in that folder or below.
 
     Args:
         plan: The plan.
         task: Its task.
         pose_estimation: The image-based pose estimates, when the views came from images.
+        plan_dir: The folder the plan file goes to; None records absolute URDF paths.
 
     Returns:
         The document.
     """
     robot, camera = task.robot, task.camera
+    source = robot_source(robot)
     doc: dict[str, Any] = {
         "format": PLAN_FORMAT,
         "task": task.name,
         "robot": {
             "name": robot.name,
             "builtin": robot.name if robot.urdf_path == A465_URDF.resolve() else None,
-            "source": robot_source(robot),
+            "source": source,
             "urdf": str(robot.urdf_path) if robot.urdf_path else None,
             "flange_frame": robot.flange_frame,
             "camera_in_flange": robot.camera_in_flange.tolist(),
@@ -136,6 +147,10 @@ def plan_to_dict(
         "visible": plan.visible,
         "min_margin_px": _num(plan.min_margin_px),
     }
+    if source == "urdf" and robot.urdf_path is not None:
+        doc["robot"].update(
+            urdf_record(robot.urdf_path, None if plan_dir is None else Path(plan_dir))
+        )
     if plan.margin is not None:
         doc["margin"] = plan.margin.to_dict()
     if plan.ibvs is not None:
@@ -197,7 +212,6 @@ def write_plan(
             received=str(dest),
             expected="a new path or --force",
         )
-    text = json.dumps(
-        plan_to_dict(plan, task, pose_estimation=pose_estimation), indent=1, allow_nan=False
-    )
+    document = plan_to_dict(plan, task, pose_estimation=pose_estimation, plan_dir=dest.parent)
+    text = json.dumps(document, indent=1, allow_nan=False)
     return write_atomic(dest, text + "\n")

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from visway.errors import PlanFileError, VisWayError
+from visway.io.urdf_files import locate_urdf
 from visway.kinematics.robot import Robot
 from visway.trajectory import INTERPOLATION_NAMES
 from visway.typing import FloatArray
@@ -48,7 +49,17 @@ KNOWN_KEYS: dict[str, tuple[str, ...]] = {
         "visible",
         "waypoints",
     ),
-    "robot": ("builtin", "camera_in_flange", "flange_frame", "limits", "name", "source", "urdf"),
+    "robot": (
+        "builtin",
+        "camera_in_flange",
+        "flange_frame",
+        "limits",
+        "mesh_sha256",
+        "name",
+        "source",
+        "urdf",
+        "urdf_sha256",
+    ),
     "camera": ("cx", "cy", "fps", "fx", "fy", "height", "margin_px", "near_m", "width"),
     "target": ("boxes", "object_in_base"),
     "samples": ("q", "t"),
@@ -130,18 +141,26 @@ def _array(value: Any, key: str, ndim: int) -> FloatArray:
     return arr
 
 
-def load_plan_file(path: str | Path) -> PlanDocument:
+def load_plan_file(path: str | Path, *, urdf: str | Path | None = None) -> PlanDocument:
     """Read and validate a ``visway.plan/1`` file.
 
     The robot is re-created as it was planned on: the built-in A465, an
     ``example-robot-data`` arm by name (``robot.source``) or the URDF file, with the
     recorded tip frame, camera mount and joint limits (``robot.limits``; files without
-    them get the model's).
+    them get the model's). A relative ``robot.urdf`` starts at the plan file's folder; a
+    recorded ``robot.urdf_sha256`` (and ``robot.mesh_sha256``) must match the file
+    (:mod:`visway.io.urdf_files`).
+
+    Args:
+        path: The plan file.
+        urdf: The URDF to load instead of the recorded one (it has moved), for plans of
+            URDF robots; it must have the recorded SHA-256 when the plan has one.
 
     Raises:
         PlanFileError: Not a file, unreadable (permissions), not JSON, wrong format tag,
-            missing keys, bad values, or the URDF (or ``example-robot-data`` robot) it names
-            is missing.
+            missing keys, bad values, the URDF (or ``example-robot-data`` robot) it names is
+            missing, the URDF or a mesh has another SHA-256 than recorded, or ``urdf`` is
+            given for a robot that is not loaded from a URDF file.
     """
     file = Path(path)
     if not file.is_file():
@@ -172,7 +191,7 @@ def load_plan_file(path: str | Path) -> PlanDocument:
             expected=PLAN_FORMAT,
         )
     try:
-        return _parse(raw)
+        return _parse(raw, file.parent, urdf)
     except PlanFileError:
         raise
     except VisWayError as exc:
@@ -195,7 +214,16 @@ def _limits(robot_raw: dict[str, Any]) -> dict[str, FloatArray]:
     }
 
 
-def _robot(robot_raw: Any) -> Robot:
+def _no_override(urdf: str | Path | None, robot: str) -> None:
+    if urdf is not None:
+        raise PlanFileError(
+            f"--urdf {urdf}: the plan's robot is {robot}, not loaded from a URDF file",
+            received=str(urdf),
+            expected="no --urdf, or a plan of a URDF robot (robot.source 'urdf')",
+        )
+
+
+def _robot(robot_raw: Any, plan_dir: Path, urdf_override: str | Path | None) -> Robot:
     """Re-create the plan's robot: its source, tip frame, camera mount and limits."""
     if not isinstance(robot_raw, dict):
         raise PlanFileError("robot: must be an object", received=robot_raw, expected="object")
@@ -209,31 +237,27 @@ def _robot(robot_raw: Any) -> Robot:
             expected=ROBOT_SOURCES,
         )
     if robot_raw.get("builtin") == "crs_a465":
+        _no_override(urdf_override, "the built-in crs_a465")
         return Robot.a465(mount, **limits)
     if source == "example-robot-data":  # an unknown name raises, listing the known ones
+        _no_override(urdf_override, f"the example-robot-data arm {robot_raw.get('name')!r}")
         flange = robot_raw.get("flange_frame")
         tip = None if flange is None else str(flange)
         return Robot.from_name(str(robot_raw.get("name")), tip, mount, **limits)
-    urdf = robot_raw.get("urdf")
-    if not isinstance(urdf, str) or not Path(urdf).is_file():
-        raise PlanFileError(
-            f"robot.urdf: the URDF {urdf!r} named by the plan is missing",
-            received=urdf,
-            expected="an existing URDF file",
-        )
+    urdf = locate_urdf(robot_raw, plan_dir, urdf_override)
     kwargs: dict[str, Any] = dict(limits)
     if isinstance(robot_raw.get("name"), str):
         kwargs["name"] = robot_raw["name"]
     return Robot.from_urdf(urdf, str(robot_raw.get("flange_frame", "flange")), mount, **kwargs)
 
 
-def _parse(raw: dict[str, Any]) -> PlanDocument:
+def _parse(raw: dict[str, Any], plan_dir: Path, urdf: str | Path | None) -> PlanDocument:
     _reject_unknown(raw, "")
     for where in ("robot", "camera", "target", "samples"):
         _reject_unknown(raw[where], where)
     for box in raw["target"]["boxes"]:
         _reject_unknown(box, "target.boxes[]")
-    robot = _robot(raw["robot"])
+    robot = _robot(raw["robot"], plan_dir, urdf)
     cam = raw["camera"]
     camera = Camera(
         width=int(cam["width"]),
