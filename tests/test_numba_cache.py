@@ -6,6 +6,7 @@ tests/test_readonly_install.py.
 
 from __future__ import annotations
 
+import ast
 import io
 import os
 import stat
@@ -167,3 +168,25 @@ def test_the_probe_writes_for_real(tmp_path: Path) -> None:
     blocker.write_text("")
     assert not writable(blocker)  # a file, not a folder
     assert not writable(blocker / "below")  # a folder cannot be made under a file
+
+
+def test_every_kernel_caches_only_where_a_folder_was_chosen() -> None:
+    """``cache=True`` in ``_kernels.py`` would bring the RuntimeError back without a folder."""
+    source = Path(_numba_cache.__file__).with_name("_kernels.py").read_text(encoding="utf-8")
+    decorators = [
+        d
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, ast.FunctionDef)
+        for d in node.decorator_list
+        if isinstance(d, ast.Call) and getattr(d.func, "id", "") == "njit"
+    ]
+    assert len(decorators) >= 30
+    bad = [
+        d.lineno
+        for d in decorators
+        if not any(
+            k.arg == "cache" and isinstance(k.value, ast.Name) and k.value.id == "CACHE"
+            for k in d.keywords
+        )
+    ]
+    assert not bad, f"_kernels.py lines {bad}: use @njit(cache=CACHE, ...)"
