@@ -203,7 +203,8 @@ def motion_margin(
             split = lower < float(m.min()) - tol
         else:
             lower = np.minimum(m[:-1], m[1:]) - tol
-            change = np.abs(np.diff(m))
+            with np.errstate(invalid="ignore"):  # -inf next to -inf: no split there
+                change = np.abs(np.diff(m))
             fall = np.where(np.isfinite(change), change, np.inf)
             split = ~(change <= tol)
         split &= t[1:] - t[:-1] > 1e-12
