@@ -10,11 +10,17 @@ from typing import Any
 
 __all__ = [
     "ConfigurationError",
+    "FileEncodingError",
+    "FileTooLargeError",
+    "InputFileError",
     "InterpolationError",
     "InvalidInputError",
     "InvalidRotationError",
     "JointLimitError",
+    "NestingTooDeepError",
     "NoVisiblePlanError",
+    "NotTextFileError",
+    "OutputPlaceError",
     "PlanFileError",
     "PointFileError",
     "PoseEstimationError",
@@ -24,7 +30,11 @@ __all__ = [
     "ShapeError",
     "TargetNotVisibleError",
     "UnreachablePoseError",
+    "UnreadableFileError",
+    "UnusualValueWarning",
     "VisWayError",
+    "VisWayWarning",
+    "WorkLimitError",
 ]
 
 
@@ -152,3 +162,75 @@ class PointFileError(InvalidInputError):
 
 class PreviewServerError(VisWayError):
     """The live Meshcat server could not be started or stopped talking."""
+
+
+class InputFileError(InvalidInputError):
+    """An input file cannot be read as the text visway expects (see :mod:`visway._files`).
+
+    The message starts with the file. Raised for every kind of input file (scenario,
+    plan, image points, URDF) before its content is parsed.
+
+    Attributes:
+        path: The file.
+        offset: Byte offset in the file of what is wrong, or None when it is the whole
+            file (or, for nesting, a line: the message names it).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        path: str,
+        offset: int | None = None,
+        received: Any = None,
+        expected: Any = None,
+    ) -> None:
+        super().__init__(f"{path}: {message}", received=received, expected=expected)
+        self.path = path
+        self.offset = offset
+
+
+class UnreadableFileError(InputFileError):
+    """The operating system refused to read the file (permission, a directory, I/O error)."""
+
+
+class FileTooLargeError(InputFileError):
+    """The file is larger than the stated limit for its kind (checked before reading)."""
+
+
+class FileEncodingError(InputFileError):
+    """The file is text, but not UTF-8 (UTF-16, Latin-1 ...); ``offset`` is the first bad byte."""
+
+
+class NotTextFileError(InputFileError):
+    """The file is binary (it holds NUL bytes); ``offset`` is the first one."""
+
+
+class NestingTooDeepError(InputFileError):
+    """A TOML or JSON document nests arrays, tables or dotted keys deeper than the limit."""
+
+
+class OutputPlaceError(InvalidInputError):
+    """An output place cannot be written: a file where a folder is needed, read-only ...
+
+    Attributes:
+        path: The place (file or folder) asked for.
+    """
+
+    def __init__(
+        self, message: str, *, path: str, received: Any = None, expected: Any = None
+    ) -> None:
+        super().__init__(message, received=received, expected=expected)
+        self.path = path
+
+
+class WorkLimitError(InvalidInputError):
+    """A task asks for more work than the stated limits (boxes, samples, waypoints ...)."""
+
+
+class VisWayWarning(UserWarning):
+    """Root of the warnings visway emits (the CLI prints each as one line)."""
+
+
+class UnusualValueWarning(VisWayWarning):
+    """A value is plausible but unusual (a very wide lens, a huge box): maybe a unit mistake."""
