@@ -21,6 +21,8 @@ LAYERS: dict[str, int] = {
     "typing": 0,
     "_kernels": 1,
     "_checks": 1,
+    "_files": 1,
+    "_limits": 1,
     "geometry": 1,
     "kinematics": 2,
     "vision": 3,

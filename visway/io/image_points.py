@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from visway._files import read_text_file
 from visway.errors import InvalidInputError, PointFileError
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
@@ -207,19 +208,15 @@ def _read(path: str | Path) -> str:
         raise PointFileError(
             "point file not found", source=str(path), received=str(path), expected="a CSV file"
         )
-    try:
-        return file.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PointFileError(
-            f"cannot read: {exc}", source=str(path), received=str(path), expected="UTF-8 CSV"
-        ) from exc
+    return read_text_file(file, "point file")
 
 
 def read_model_points(path: str | Path) -> ModelPoints:
     """Read a model-point CSV file (see :func:`parse_model_points`).
 
     Raises:
-        PointFileError: Missing, unreadable or malformed file.
+        PointFileError: Missing or malformed file.
+        InputFileError: Too large, not UTF-8, binary or unreadable.
     """
     return parse_model_points(_read(path), str(path))
 
@@ -228,7 +225,8 @@ def read_image_points(path: str | Path) -> ImagePoints:
     """Read an image-point CSV file (see :func:`parse_image_points`).
 
     Raises:
-        PointFileError: Missing, unreadable or malformed file.
+        PointFileError: Missing or malformed file.
+        InputFileError: Too large, not UTF-8, binary or unreadable.
     """
     return parse_image_points(_read(path), str(path))
 

@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from visway.errors import PlanFileError, VisWayError
+from visway._files import parse_json, read_text_file
+from visway.errors import InputFileError, PlanFileError, VisWayError
 from visway.kinematics.robot import Robot
 from visway.trajectory import INTERPOLATION_NAMES
 from visway.typing import FloatArray
@@ -141,6 +142,8 @@ def load_plan_file(path: str | Path) -> PlanDocument:
     Raises:
         PlanFileError: Not a file, not JSON, wrong format tag, missing keys, bad values, or
             the URDF (or ``example-robot-data`` robot) it names is missing.
+        InputFileError: The file (or its URDF) is too large, not UTF-8, binary,
+            unreadable or nested too deeply.
     """
     file = Path(path)
     if not file.is_file():
@@ -150,8 +153,8 @@ def load_plan_file(path: str | Path) -> PlanDocument:
             expected="an existing visway.plan/1 file",
         )
     try:
-        raw = json.loads(file.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raw = parse_json(read_text_file(file, "plan file"), str(file))
+    except json.JSONDecodeError as exc:
         raise PlanFileError(
             f"{file} is not JSON: {exc}", received=str(file), expected="JSON"
         ) from exc
@@ -164,7 +167,7 @@ def load_plan_file(path: str | Path) -> PlanDocument:
         )
     try:
         return _parse(raw)
-    except PlanFileError:
+    except (PlanFileError, InputFileError):
         raise
     except VisWayError as exc:
         raise PlanFileError(f"{file}: {exc}", received=exc.received, expected=exc.expected) from exc

@@ -36,7 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from visway.errors import ScenarioError, VisWayError
+from visway._files import MAX_TOML_BYTES, decode_text, parse_toml, read_text_file
+from visway.errors import InputFileError, ScenarioError, VisWayError
 from visway.io._fields import Fields
 from visway.io.image_points import load_task_views
 from visway.kinematics.models import (
@@ -139,7 +140,7 @@ def _robot(fields: Fields, base_dir: Path) -> tuple[Robot, np.ndarray]:
             robot = Robot.from_name(value, flange, mount, **overrides)
         else:
             robot = Robot.from_urdf(source, flange, mount, **overrides)
-    except ScenarioError:
+    except (ScenarioError, InputFileError):
         raise
     except VisWayError as exc:
         raise ScenarioError(
@@ -343,11 +344,14 @@ def load_scenario(
 
     Raises:
         ScenarioError: The file is missing, not TOML, or invalid.
+        InputFileError: The file is too large, not UTF-8, binary, unreadable or nested too
+            deeply (:mod:`visway._files`).
         InvalidInputError: The image points cannot be trusted for a pose.
     """
     text: str
     if str(path) in BUILTIN_SCENARIOS:
-        text = resources.files("visway.data").joinpath(f"{path}.toml").read_text()
+        data = resources.files("visway.data").joinpath(f"{path}.toml").read_bytes()
+        text = decode_text(data, str(path), "scenario file")
         base = Path.cwd()
     else:
         file = Path(path)
@@ -358,10 +362,10 @@ def load_scenario(
                 received=str(path),
                 expected=f"a TOML file or one of {', '.join(BUILTIN_SCENARIOS)}",
             )
-        text = file.read_text()
+        text = read_text_file(file, "scenario file", max_bytes=MAX_TOML_BYTES)
         base = file.resolve().parent
     try:
-        document = tomllib.loads(text)
+        document = parse_toml(text, str(path))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(
             f"not valid TOML: {exc}", key=str(path), received=str(path), expected="TOML"

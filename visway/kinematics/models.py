@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from visway._files import read_text_file
 from visway.errors import RobotModelError
 from visway.geometry import as_vector
 from visway.kinematics.limits import JointLimits
@@ -135,16 +136,21 @@ def frame_id(model: pin.Model, name: str) -> int:
 def read_urdf(path: str | Path) -> pin.Model:
     """The Pinocchio model of a URDF file (kinematics only, no meshes).
 
+    The file is read with :func:`visway._files.read_text_file` (size limit, UTF-8) and
+    parsed from that text.
+
     Raises:
         RobotModelError: The file is missing or does not parse.
+        InputFileError: The file is too large, not UTF-8, binary or unreadable.
     """
     path = Path(path)
     if not path.is_file():
         raise RobotModelError(
             f"URDF file not found: {path}", received=str(path), expected="an existing file"
         )
+    text = read_text_file(path, "URDF file")
     try:
-        return pin.buildModelFromUrdf(str(path))
+        return pin.buildModelFromXML(text)
     except (RuntimeError, ValueError) as exc:
         raise RobotModelError(
             f"URDF {path} does not parse: {exc}", received=str(path), expected="valid URDF"
