@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+from visway._limits import MAX_SAMPLES, check_count
 from visway.io.plan_check import check_plan
 from visway.io.plan_file import load_plan_file
 from visway.planning.motion_check import MotionCheckOptions
@@ -12,9 +14,18 @@ __all__ = ["run_check"]
 
 
 def run_check(path: Path, factor: float, tolerance_px: float = 0.5) -> int:
-    """CLI body of ``visway check``; returns the exit code."""
+    """CLI body of ``visway check``; returns the exit code.
+
+    Raises:
+        WorkLimitError: The re-check at ``factor`` x the frame rate would need more than
+            :data:`visway._limits.MAX_SAMPLES` samples (checked before any work).
+    """
     motion = MotionCheckOptions(tolerance_px=tolerance_px)
     doc = load_plan_file(path)
+    rate = factor * doc.camera.fps
+    duration = float(doc.t[-1] - doc.t[0])
+    where = f"--factor {factor:g}: re-checking at {rate:g} samples/s over {duration:.3g} s needs "
+    check_count(math.ceil(rate * duration) + 1, MAX_SAMPLES, "samples", where)
     result = check_plan(doc, factor, motion)
     v, m = result.verification, result.margin
     print(f"{path}: {doc.interpolation}, {doc.waypoints.shape[0]} waypoints")

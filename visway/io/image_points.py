@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from visway._files import read_text_file
+from visway._limits import MAX_POINTS, check_count
 from visway.errors import InvalidInputError, PointFileError
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
@@ -114,6 +115,7 @@ def _parse(text: str, columns: tuple[str, ...], source: str) -> tuple[tuple[str,
             received=header,
             expected=list(columns),
         )
+    check_count(len(rows) - 1, MAX_POINTS, "points", f"{source}: ")
     order = [header.index(c) for c in columns]
     names: list[str] = []
     seen: dict[str, int] = {}
@@ -180,6 +182,7 @@ def parse_model_points(text: str, source: str = "<memory>") -> ModelPoints:
 
     Raises:
         PointFileError: Bad header, row, name or number.
+        WorkLimitError: More than :data:`visway._limits.MAX_POINTS` points.
     """
     names, points = _parse(text, MODEL_COLUMNS, source)
     return ModelPoints(names, points, source)
@@ -197,6 +200,7 @@ def parse_image_points(text: str, source: str = "<memory>") -> ImagePoints:
 
     Raises:
         PointFileError: Bad header, row, name or number.
+        WorkLimitError: More than :data:`visway._limits.MAX_POINTS` points.
     """
     names, pixels = _parse(text, IMAGE_COLUMNS, source)
     return ImagePoints(names, pixels, source)
@@ -217,6 +221,7 @@ def read_model_points(path: str | Path) -> ModelPoints:
     Raises:
         PointFileError: Missing or malformed file.
         InputFileError: Too large, not UTF-8, binary or unreadable.
+        WorkLimitError: More than :data:`visway._limits.MAX_POINTS` points.
     """
     return parse_model_points(_read(path), str(path))
 
@@ -227,6 +232,7 @@ def read_image_points(path: str | Path) -> ImagePoints:
     Raises:
         PointFileError: Missing or malformed file.
         InputFileError: Too large, not UTF-8, binary or unreadable.
+        WorkLimitError: More than :data:`visway._limits.MAX_POINTS` points.
     """
     return parse_image_points(_read(path), str(path))
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from visway._files import parse_json, read_text_file
 from visway.errors import InputFileError, PlanFileError, VisWayError
+from visway.io.plausibility import check_plan_counts, check_plan_values
 from visway.kinematics.robot import Robot
 from visway.trajectory import INTERPOLATION_NAMES
 from visway.typing import FloatArray
@@ -140,10 +141,12 @@ def load_plan_file(path: str | Path) -> PlanDocument:
     them get the model's).
 
     Raises:
-        PlanFileError: Not a file, not JSON, wrong format tag, missing keys, bad values, or
-            the URDF (or ``example-robot-data`` robot) it names is missing.
+        PlanFileError: Not a file, not JSON, wrong format tag, missing keys, bad values
+            (joint values in degrees ...: :mod:`visway.io.plausibility`), or the URDF (or
+            ``example-robot-data`` robot) it names is missing.
         InputFileError: The file (or its URDF) is too large, not UTF-8, binary,
             unreadable or nested too deeply.
+        WorkLimitError: More boxes, waypoints or samples than visway accepts.
     """
     file = Path(path)
     if not file.is_file():
@@ -165,8 +168,9 @@ def load_plan_file(path: str | Path) -> PlanDocument:
             received=got,
             expected=PLAN_FORMAT,
         )
+    check_plan_counts(raw, str(file))
     try:
-        return _parse(raw)
+        doc = _parse(raw)
     except (PlanFileError, InputFileError):
         raise
     except VisWayError as exc:
@@ -175,6 +179,9 @@ def load_plan_file(path: str | Path) -> PlanDocument:
         raise PlanFileError(
             f"{file}: malformed plan ({exc!r})", received=str(exc), expected=PLAN_FORMAT
         ) from exc
+    motions = {"waypoints": doc.waypoints, "samples.q": doc.q}
+    check_plan_values(str(file), doc.camera, doc.target, doc.robot, motions)
+    return doc
 
 
 def _limits(robot_raw: dict[str, Any]) -> dict[str, FloatArray]:

@@ -37,9 +37,17 @@ from typing import Any
 import numpy as np
 
 from visway._files import MAX_TOML_BYTES, decode_text, parse_toml, read_text_file
+from visway._limits import MAX_BOXES, check_count
 from visway.errors import InputFileError, ScenarioError, VisWayError
 from visway.io._fields import Fields
 from visway.io.image_points import load_task_views
+from visway.io.plausibility import (
+    check_box_size,
+    check_camera,
+    check_focal_length_mm,
+    check_motion_samples,
+    scenario_fail,
+)
 from visway.kinematics.models import (
     KNOWN_ROBOTS,
     ROBOT_NAMES,
@@ -159,6 +167,7 @@ def _camera(fields: Fields) -> Camera:
         if fields.has("preset"):
             fields.string("preset", choices=CAMERA_PRESETS)
             focal = fields.number("focal_length_mm", exclusive_minimum=0.0)
+            check_focal_length_mm(focal, fields.key("focal_length_mm"), scenario_fail)
             camera = xc_hr70(focal, fps=fps, margin_px=margin)
         else:
             camera = Camera(
@@ -178,6 +187,7 @@ def _camera(fields: Fields) -> Camera:
             str(exc), key=fields.path, received=exc.received, expected=exc.expected
         ) from exc
     fields.done()
+    check_camera(camera, fields.path, scenario_fail)
     return camera
 
 
@@ -233,6 +243,7 @@ def _target(fields: Fields) -> Target:
             received=raw,
             expected="array of tables",
         )
+    check_count(len(raw), MAX_BOXES, "boxes", f"{fields.key('boxes')}: ")
     boxes = []
     for i, item in enumerate(raw):
         box = Fields(item, f"{fields.key('boxes')}[{i}]")
@@ -244,6 +255,7 @@ def _target(fields: Fields) -> Target:
                 received=size.tolist(),
                 expected="positive lengths [m]",
             )
+        check_box_size(size, box.key("size_m"), scenario_fail)
         center = box.optional_pose("center_in_object")
         box.done()
         boxes.append(Box(size, np.eye(4) if center is None else center))
@@ -299,7 +311,9 @@ def parse_scenario(
         The scenario with a validated task.
 
     Raises:
-        ScenarioError: A key is missing, unknown, of the wrong type or out of range.
+        ScenarioError: A key is missing, unknown, of the wrong type or out of range, or a
+            value is almost surely in the wrong unit (:mod:`visway.io.plausibility`).
+        WorkLimitError: More boxes, or longer motions, than visway accepts.
         VisWayError: The task itself is invalid (e.g. target not visible at the start).
     """
     base_dir = base_dir or Path.cwd()
@@ -312,6 +326,7 @@ def parse_scenario(
     planner_fields = root.optional_table("planner")
     robot, q0 = _robot(robot_fields, base_dir)
     camera = _camera(camera_fields)
+    check_motion_samples(robot.limits, camera.fps, "camera.fps with robot.limits")
     initial, desired, estimates = _views(
         target_fields, camera, base_dir, initial_image, desired_image
     )
@@ -346,6 +361,7 @@ def load_scenario(
         ScenarioError: The file is missing, not TOML, or invalid.
         InputFileError: The file is too large, not UTF-8, binary, unreadable or nested too
             deeply (:mod:`visway._files`).
+        WorkLimitError: More boxes, or longer motions, than visway accepts.
         InvalidInputError: The image points cannot be trusted for a pose.
     """
     text: str

@@ -31,6 +31,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from visway._limits import MAX_SAMPLES
 from visway.errors import InterpolationError, InvalidInputError, ShapeError
 from visway.kinematics.limits import JointLimits
 from visway.trajectory.sampled import FloatArray, IntArray, Trajectory
@@ -47,9 +48,6 @@ __all__ = [
     "validate_times",
     "validate_waypoints",
 ]
-
-#: Upper bound on the number of samples of one trajectory (guards against absurd requests).
-MAX_SAMPLES = 10_000_000
 
 #: Grid points closer than this to a segment end [s] are dropped (they duplicate the waypoint).
 _TIME_EPS = 1e-13

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from visway._limits import MAX_BOXES, check_count
 from visway.errors import InvalidInputError
 from visway.geometry import as_transform, as_vector
 from visway.typing import FloatArray
@@ -67,7 +68,11 @@ class Target:
     """A union of boxes rigidly attached to the object frame.
 
     Attributes:
-        boxes: One or more boxes.
+        boxes: One or more boxes, at most :data:`visway._limits.MAX_BOXES`.
+
+    Raises:
+        InvalidInputError: No box, or not boxes.
+        WorkLimitError: More than :data:`visway._limits.MAX_BOXES` boxes.
     """
 
     boxes: tuple[Box, ...]
@@ -78,6 +83,7 @@ class Target:
             raise InvalidInputError(
                 "a target needs at least one Box", received=self.boxes, expected="Box objects"
             )
+        check_count(len(boxes), MAX_BOXES, "boxes", "target: ")
         object.__setattr__(self, "boxes", boxes)
 
     @classmethod
