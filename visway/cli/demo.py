@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from visway.cli.places import check_output_dir
 from visway.cli.plan import run_plan
 from visway.io.scenario import BUILTIN_SCENARIOS
 
@@ -11,7 +12,12 @@ __all__ = ["run_demo"]
 
 
 def run_demo(out: Path) -> int:
-    """Plan every built-in experiment into ``out/<name>/`` (overwriting earlier demo output)."""
+    """Plan every built-in experiment into ``out/<name>/`` (overwriting earlier demo output).
+
+    Raises:
+        OutputPlaceError: ``out`` cannot be written (checked before anything is planned).
+    """
+    check_output_dir(out, "--out")
     code = 0
     for name in BUILTIN_SCENARIOS:
         if not _available(name):

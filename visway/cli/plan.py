@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from visway.cli.damping import damping_comparison
+from visway.cli.places import check_output_dir, check_output_file
 from visway.cli.report import candidate_table, plan_summary
-from visway.errors import NoVisiblePlanError
+from visway.errors import NoVisiblePlanError, PlanFileError
 from visway.io.plan_file import write_plan
 from visway.io.scenario import load_scenario
 from visway.planning.planner import PlannerOptions, plan
@@ -34,7 +35,19 @@ def run_plan(
 
     ``compare_damping`` (the demo's paper experiment) also runs virtual IBVS with the plain
     pseudo-inverse and prints it beside damped least squares; ``visway plan`` does not.
+
+    The output places are checked first (:mod:`visway.cli.places`): nothing is planned
+    when they cannot be written, nor when ``plan.json`` exists and ``force`` is False.
     """
+    if out is not None:
+        check_output_dir(out, "--out")
+        dest = check_output_file(out / "plan.json", "--out")
+        if dest.exists() and not force:
+            raise PlanFileError(
+                f"{dest} exists; pass force (--force) to overwrite it",
+                received=str(dest),
+                expected="a new path or --force",
+            )
     sc = load_scenario(scenario, initial_image=initial_image, desired_image=desired_image)
     task = sc.task
     if interpolation is not None:

@@ -8,6 +8,7 @@ import webbrowser
 from pathlib import Path
 from types import FrameType
 
+from visway.cli.places import check_output_dir, check_output_file
 from visway.io.plan_file import PlanDocument, load_plan_file
 from visway.preview import (
     DEFAULT_HOST,
@@ -45,9 +46,14 @@ def run_preview(
         The exit code (0).
 
     Raises:
+        OutputPlaceError: ``static`` or ``figures`` cannot be written (checked first).
         PlanFileError: The plan file is invalid or its URDF is missing.
         PreviewServerError: The server did not start.
     """
+    if figures is not None:
+        check_output_dir(figures, "--figures")
+    if static is not None:
+        check_output_file(static, "--static")
     doc = load_plan_file(plan_path)
     if figures is not None:
         for path in save_figures(doc, figures).values():
