@@ -13,7 +13,7 @@ import numpy as np
 
 from visway.errors import InvalidInputError
 
-__all__ = ["integer_at_least", "number_in_range", "positive_number"]
+__all__ = ["integer_at_least", "integer_in_range", "number_in_range", "positive_number"]
 
 
 def positive_number(value: Any, name: str) -> float:
@@ -89,5 +89,24 @@ def integer_at_least(value: Any, minimum: int, name: str) -> int:
             f"{name} must be an integer >= {minimum}, got {value!r}",
             received=value,
             expected=f"integer >= {minimum}",
+        )
+    return int(value)
+
+
+def integer_in_range(value: Any, low: int, high: int, name: str) -> int:
+    """``value`` as an int in ``[low, high]`` (booleans refused).
+
+    Raises:
+        InvalidInputError: Not an integer, or outside the range.
+    """
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer)
+        or not low <= value <= high
+    ):
+        raise InvalidInputError(
+            f"{name} must be an integer from {low} to {high}, got {value!r}",
+            received=value,
+            expected=f"integer in [{low}, {high}]",
         )
     return int(value)

@@ -1,34 +1,60 @@
-"""The ``visway`` command line: parse, call, print, exit codes.
+"""The ``visway`` command line: parse, validate, call, print, exit codes.
 
 Exit codes: 0 success; 1 no visible plan, or ``check`` found a violation; 2 bad input
-(file, scenario, arguments).
+(file, scenario, arguments, an output place, an operating-system error); 3 an unexpected
+exception (a bug: the traceback goes to a file, see :mod:`visway.cli.failures`); 130
+interrupted. Every error is one line on stderr; ``--debug`` adds the traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
-from visway.errors import NoVisiblePlanError, VisWayError
+from visway._checks import integer_in_range, number_in_range
+from visway.cli.failures import EXIT_BAD_INPUT, print_error, report_failure, show_warning
 
 __all__ = ["main"]
 
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
+#: Accepted ``visway check --factor`` (``visway.planning.verify.verify_motion``'s range).
+FACTOR_RANGE = (1.0, 10_000.0)
+#: Accepted ``visway check --tolerance`` [px] (``MotionCheckOptions.tolerance_px``'s range).
+TOLERANCE_RANGE_PX = (0.01, 50.0)
+#: Accepted ``visway preview --port``.
+PORT_RANGE = (1, 65_535)
+#: Accepted ``visway preview --duration`` [s].
+DURATION_RANGE_S = (0.01, 1e7)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (exit 2), like every error."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``visway: error: ...`` with a pointer to ``--help`` and exit 2."""
+        print_error(f"error: {message} (see {self.prog} --help)")
+        sys.exit(EXIT_BAD_INPUT)
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="visway",
         description="Plan eye-in-hand robot motions that keep the target in view.",
     )
+    debug = "on an error, also print the traceback (or set VISWAY_DEBUG=1)"
+    parser.add_argument("--debug", action="store_true", help=debug)
+    common = _Parser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=debug)
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="plan the paper's built-in experiments")
+    demo = sub.add_parser("demo", parents=[common], help="plan the paper's built-in experiments")
     demo.add_argument("--out", type=Path, default=Path("out"), help="output folder")
-    plan = sub.add_parser("plan", help="plan a scenario (TOML file or built-in name)")
+    plan = sub.add_parser(
+        "plan", parents=[common], help="plan a scenario (TOML file or built-in name)"
+    )
     plan.add_argument("scenario", help="scenario TOML file, or paper_experiment_1 / _2")
     plan.add_argument("--out", type=Path, default=None, help="write plan.json and figures here")
     plan.add_argument("--force", action="store_true", help="overwrite an existing plan.json")
@@ -47,7 +73,7 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument(
         "--desired-image", type=Path, default=None, help="image-point CSV of the reference image"
     )
-    check = sub.add_parser("check", help="re-verify a plan.json independently")
+    check = sub.add_parser("check", parents=[common], help="re-verify a plan.json independently")
     check.add_argument("plan", type=Path)
     check.add_argument(
         "--factor",
@@ -64,6 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     preview = sub.add_parser(
         "preview",
+        parents=[common],
         help="show a plan.json live in the browser (Meshcat), or write one HTML file",
     )
     preview.add_argument("plan", type=Path)
@@ -78,7 +105,7 @@ def _parser() -> argparse.ArgumentParser:
         "--port",
         type=int,
         default=7000,
-        help="first web port to try on 127.0.0.1 (the next free one is taken)",
+        help="first web port to try on 127.0.0.1 (1 to 65,535; the next free one is taken)",
     )
     preview.add_argument("--no-browser", action="store_true", help="do not open a browser")
     preview.add_argument(
@@ -86,7 +113,7 @@ def _parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         metavar="SECONDS",
-        help="stop serving after this many seconds (default: until Ctrl-C)",
+        help="stop serving after this many seconds, 0.01 to 1e7 (default: until Ctrl-C)",
     )
     preview.add_argument(
         "--candidates", action="store_true", help="show each IK candidate as a ghost arm"
@@ -97,49 +124,63 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _validate(args: argparse.Namespace) -> None:
+    """Every numeric option finite and in range (the library's scalar validator)."""
+    if args.command == "check":
+        number_in_range(args.factor, *FACTOR_RANGE, "--factor", "x the frame rate")
+        number_in_range(args.tolerance, *TOLERANCE_RANGE_PX, "--tolerance", "px")
+    if args.command == "preview":
+        integer_in_range(args.port, *PORT_RANGE, "--port")
+        if args.duration is not None:
+            number_in_range(args.duration, *DURATION_RANGE_S, "--duration", "s")
+
+
+def _run(args: argparse.Namespace) -> int:
+    if args.command == "demo":
+        from visway.cli.demo import run_demo
+
+        return run_demo(args.out)
+    if args.command == "plan":
+        from visway.cli.plan import run_plan
+
+        return run_plan(
+            args.scenario,
+            args.out,
+            force=args.force,
+            interpolation=args.interpolation,
+            use_waypoints=not args.no_waypoints,
+            initial_image=args.initial_image,
+            desired_image=args.desired_image,
+        )
+    if args.command == "check":
+        from visway.cli.check import run_check
+
+        return run_check(args.plan, args.factor, args.tolerance)
+    from visway.cli.preview import run_preview
+
+    return run_preview(
+        args.plan,
+        static=args.static,
+        port=args.port,
+        open_browser=not args.no_browser,
+        duration_s=args.duration,
+        candidates=args.candidates,
+        figures=args.figures,
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``visway`` console script."""
+    """Entry point of the ``visway`` console script; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
-    try:
-        if args.command == "demo":
-            from visway.cli.demo import run_demo
-
-            return run_demo(args.out)
-        if args.command == "plan":
-            from visway.cli.plan import run_plan
-
-            return run_plan(
-                args.scenario,
-                args.out,
-                force=args.force,
-                interpolation=args.interpolation,
-                use_waypoints=not args.no_waypoints,
-                initial_image=args.initial_image,
-                desired_image=args.desired_image,
-            )
-        if args.command == "check":
-            from visway.cli.check import run_check
-
-            return run_check(args.plan, args.factor, args.tolerance)
-        if args.command == "preview":
-            from visway.cli.preview import run_preview
-
-            return run_preview(
-                args.plan,
-                static=args.static,
-                port=args.port,
-                open_browser=not args.no_browser,
-                duration_s=args.duration,
-                candidates=args.candidates,
-                figures=args.figures,
-            )
-    except NoVisiblePlanError as exc:
-        print(f"visway: no visible plan: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    except VisWayError as exc:
-        print(f"visway: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    return EXIT_BAD_INPUT
+    debug = getattr(args, "debug", False) or os.environ.get("VISWAY_DEBUG", "") not in ("", "0")
+    with warnings.catch_warnings():
+        warnings.showwarning = show_warning
+        try:
+            _validate(args)
+            return _run(args)
+        except (Exception, KeyboardInterrupt) as exc:
+            return report_failure(exc, argv, debug)
 
 
 if __name__ == "__main__":
