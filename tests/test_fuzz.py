@@ -14,15 +14,32 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import visway.cli.plan
+import visway.cli.preview
+from visway._files import MAX_NESTING
 from visway.cli.main import main
-from visway.errors import PlanFileError, VisWayError
+from visway.errors import (
+    InputFileError,
+    NestingTooDeepError,
+    NoVisiblePlanError,
+    PlanFileError,
+    VisWayError,
+)
 from visway.io.plan_file import load_plan_file, write_plan
 from visway.io.scenario import load_scenario, parse_scenario
 from visway.planning.planner import PlannerOptions, plan
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "side_view.toml"
 SCENARIO = tomllib.loads(EXAMPLE.read_text())
-COUNTS = {"scenario": 0, "plan": 0, "cli": 0, "truncated": 0}
+COUNTS = {
+    "scenario": 0,
+    "plan": 0,
+    "cli": 0,
+    "truncated": 0,
+    "encoding": 0,
+    "nesting": 0,
+    "places_options": 0,
+}
 
 garbage = st.recursive(
     st.none()
@@ -165,6 +182,161 @@ def test_cli_fuzz(
     assert code in (0, 1, 2)
     err = capsys.readouterr().err
     assert "Traceback" not in err
+
+
+#: Ways a text file reaches visway in the wrong encoding, or not as text at all.
+CODECS = ("utf-8", "utf-8-sig", "utf-16", "utf-16-le", "utf-32", "latin-1", "cp1252")
+
+
+@pytest.mark.slow
+@settings(
+    max_examples=150,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(
+    kind=st.sampled_from(["scenario", "plan"]),
+    codec=st.sampled_from(CODECS),
+    where=st.floats(0.0, 1.0),
+    extra=st.text(min_size=0, max_size=3),
+    junk=st.binary(max_size=4),
+)
+def test_encoding_fuzz(
+    plan_text: str, tmp_path: Path, kind: str, codec: str, where: float, extra: str, junk: bytes
+) -> None:
+    """Any text in any encoding, with stray bytes: a VisWayError, InputFileError if not UTF-8."""
+    text = EXAMPLE.read_text() if kind == "scenario" else plan_text
+    cut = int(len(text) * where)
+    text = text[:cut] + extra + text[cut:]
+    data = text.encode(codec, errors="replace")
+    cut = int(len(data) * where)
+    data = data[:cut] + junk + data[cut:]
+    path = tmp_path / ("fuzz.toml" if kind == "scenario" else "fuzz.json")
+    path.write_bytes(data)
+    COUNTS["encoding"] += 1
+    loader = load_scenario if kind == "scenario" else load_plan_file
+    try:
+        data.removeprefix(b"\xef\xbb\xbf").decode("utf-8")
+        text_ok = b"\0" not in data and not data.startswith((b"\xff\xfe", b"\xfe\xff"))
+    except UnicodeDecodeError:
+        text_ok = False
+    try:
+        loader(path)  # type: ignore[operator]
+    except VisWayError as exc:
+        assert text_ok or isinstance(exc, InputFileError), exc
+        return
+    assert text_ok
+
+
+_OPENERS = {"toml": ("x = ", ["[", "{a = "], "1"), "json": ("", ["[", '{"k": '], "1")}
+
+
+@pytest.mark.slow
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    syntax=st.sampled_from(["toml", "json"]),
+    depth=st.integers(1, 5000),
+    pattern=st.lists(st.integers(0, 1), min_size=1, max_size=7),
+    dotted=st.integers(0, 3000),
+)
+def test_nesting_fuzz(
+    tmp_path_factory: pytest.TempPathFactory,
+    syntax: str,
+    depth: int,
+    pattern: list[int],
+    dotted: int,
+) -> None:
+    """Nesting of any depth and mixture: refused over the limit, never a RecursionError."""
+    head, openers, leaf = _OPENERS[syntax]
+    opens = [openers[pattern[i % len(pattern)]] for i in range(depth)]
+    closes = "".join("]" if o == "[" else "}" for o in reversed(opens))
+    body = head + "".join(opens) + leaf + closes
+    if syntax == "toml":
+        body = ".".join(["k"] * (dotted + 1)) + " = 1\n" + body + "\n" + EXAMPLE.read_text()
+    path = tmp_path_factory.mktemp("nest") / f"deep.{syntax}"
+    path.write_text(body)
+    COUNTS["nesting"] += 1
+    loader = load_scenario if syntax == "toml" else load_plan_file
+    too_deep = max(depth, dotted if syntax == "toml" else 0) > MAX_NESTING
+    try:
+        loader(path)  # type: ignore[operator]
+    except NestingTooDeepError:
+        assert too_deep
+    except VisWayError:
+        assert not too_deep
+
+
+def _no_work(*args: Any, **kwargs: Any) -> Any:
+    raise NoVisiblePlanError("stub: no planning in this fuzz test", reason="stub")
+
+
+@pytest.mark.slow
+@settings(
+    max_examples=150,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(data=st.data())
+def test_places_and_options_fuzz(
+    plan_text: str,
+    tmp_path_factory: pytest.TempPathFactory,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    data: st.DataObject,
+) -> None:
+    """Output places and numeric options in any combination: one line, nothing written.
+
+    The work itself (planning, serving, writing the page) is stubbed out: what is fuzzed is
+    everything before it.
+    """
+    tmp = tmp_path_factory.mktemp("places")
+    plan_file = tmp / "plan.json"
+    plan_file.write_text(plan_text)
+    afile = tmp / "afile.txt"
+    afile.write_text("x")
+    monkeypatch.setattr(visway.cli.plan, "plan", _no_work)
+    monkeypatch.setattr(visway.cli.preview, "_serve", lambda *a, **k: 0)
+    monkeypatch.setattr(visway.cli.preview, "write_static_preview", lambda d, p, **k: Path(p))
+    monkeypatch.setattr(visway.cli.preview, "save_figures", lambda d, p, **k: {})
+    place = st.sampled_from(
+        [str(afile), str(afile / "sub"), str(tmp), str(tmp / "new" / "x.html"), str(plan_file)]
+    )
+    number = st.sampled_from(["nan", "-1", "0", "inf", "1e309", "70000", "0.5", "2", "x"])
+    command = data.draw(st.sampled_from(["plan", "demo", "check", "preview"]))
+    positional = {
+        "plan": [str(EXAMPLE)],
+        "demo": [],
+        "check": [str(plan_file)],
+        "preview": [str(plan_file), "--no-browser"],
+    }
+    argv = [command, *positional[command]]
+    options = {
+        "plan": ["--out", "--force"],
+        "demo": ["--out"],
+        "check": ["--factor", "--tolerance"],
+        "preview": ["--static", "--figures", "--port", "--duration"],
+    }[command]
+    for option in data.draw(st.lists(st.sampled_from(options), max_size=3, unique=True)):
+        if option == "--force":
+            argv.append(option)
+        else:
+            argv += [
+                option,
+                data.draw(place if option in ("--out", "--static", "--figures") else number),
+            ]
+    before = set(tmp.rglob("*"))
+    monkeypatch.chdir(tmp)
+    COUNTS["places_options"] += 1
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    err = capsys.readouterr().err
+    assert code in (0, 1, 2), err
+    assert "Traceback" not in err
+    if code == 2:
+        assert len(err.splitlines()) == 1, err
+    assert set(tmp.rglob("*")) == before  # nothing written, whatever happened
 
 
 def test_huge_and_nan_numbers_in_scenarios() -> None:
