@@ -1052,10 +1052,11 @@ def _ik_pose_error(R, p, target, e):
 def _ik_log3(m, e):
     """Rotation vector of the rotation ``m`` (3, 3) into ``e[3:6]`` [rad]."""
     cos = min(1.0, max(-1.0, 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)))
-    angle = math.acos(cos)
     vx = m[2, 1] - m[1, 2]
     vy = m[0, 2] - m[2, 0]
     vz = m[1, 0] - m[0, 1]
+    # atan2, not acos: acos loses half the digits near pi (2e-9 rad at pi - 5e-4)
+    angle = math.atan2(0.5 * math.sqrt(vx * vx + vy * vy + vz * vz), cos)
     if angle < 1e-6:
         e[3], e[4], e[5] = 0.5 * vx, 0.5 * vy, 0.5 * vz
         return

@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from visway._files import read_text_file
+from visway._limits import MAX_POINTS, check_count
 from visway.errors import InvalidInputError, PointFileError
 from visway.io.atomic import write_atomic
 from visway.typing import FloatArray
@@ -114,6 +116,7 @@ def _parse(text: str, columns: tuple[str, ...], source: str) -> tuple[tuple[str,
             received=header,
             expected=list(columns),
         )
+    check_count(len(rows) - 1, MAX_POINTS, "points", f"{source}: ")
     order = [header.index(c) for c in columns]
     names: list[str] = []
     seen: dict[str, int] = {}
@@ -180,6 +183,7 @@ def parse_model_points(text: str, source: str = "<memory>") -> ModelPoints:
 
     Raises:
         PointFileError: Bad header, row, name or number.
+        WorkLimitError: More than :data:`visway._limits.MAX_POINTS` points.
     """
     names, points = _parse(text, MODEL_COLUMNS, source)
     return ModelPoints(names, points, source)
@@ -197,6 +201,7 @@ def parse_image_points(text: str, source: str = "<memory>") -> ImagePoints:
 
     Raises:
         PointFileError: Bad header, row, name or number.
+        WorkLimitError: More than :data:`visway._limits.MAX_POINTS` points.
     """
     names, pixels = _parse(text, IMAGE_COLUMNS, source)
     return ImagePoints(names, pixels, source)
@@ -208,19 +213,16 @@ def _read(path: str | Path) -> str:
         raise PointFileError(
             "point file not found", source=str(path), received=str(path), expected="a CSV file"
         )
-    try:
-        return file.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PointFileError(
-            f"cannot read: {exc}", source=str(path), received=str(path), expected="UTF-8 CSV"
-        ) from exc
+    return read_text_file(file, "point file")
 
 
 def read_model_points(path: str | Path) -> ModelPoints:
     """Read a model-point CSV file (see :func:`parse_model_points`).
 
     Raises:
-        PointFileError: Missing, unreadable or malformed file.
+        PointFileError: Missing or malformed file.
+        InputFileError: Too large, not UTF-8, binary or unreadable.
+        WorkLimitError: More than :data:`visway._limits.MAX_POINTS` points.
     """
     return parse_model_points(_read(path), str(path))
 
@@ -229,7 +231,9 @@ def read_image_points(path: str | Path) -> ImagePoints:
     """Read an image-point CSV file (see :func:`parse_image_points`).
 
     Raises:
-        PointFileError: Missing, unreadable or malformed file.
+        PointFileError: Missing or malformed file.
+        InputFileError: Too large, not UTF-8, binary or unreadable.
+        WorkLimitError: More than :data:`visway._limits.MAX_POINTS` points.
     """
     return parse_image_points(_read(path), str(path))
 

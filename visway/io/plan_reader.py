@@ -11,7 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from visway.errors import PlanFileError, VisWayError
+from visway._files import parse_json, read_text_file
+from visway.errors import InputFileError, PlanFileError, VisWayError
+from visway.io.plausibility import check_plan_counts, check_plan_values
 from visway.io.urdf_files import locate_urdf
 from visway.kinematics.robot import Robot
 from visway.trajectory import INTERPOLATION_NAMES
@@ -159,10 +161,14 @@ def load_plan_file(path: str | Path, *, urdf: str | Path | None = None) -> PlanD
             URDF robots; it must have the recorded SHA-256 when the plan has one.
 
     Raises:
-        PlanFileError: Not a file, unreadable (permissions), not JSON, wrong format tag,
-            missing keys, bad values, the URDF (or ``example-robot-data`` robot) it names is
-            missing, the URDF or a mesh has another SHA-256 than recorded, or ``urdf`` is
-            given for a robot that is not loaded from a URDF file.
+        PlanFileError: Not a file, not JSON, wrong format tag, missing keys, bad values
+            (joint values in degrees ...: :mod:`visway.io.plausibility`), the URDF (or
+            ``example-robot-data`` robot) it names is missing, the URDF or a mesh has another
+            SHA-256 than recorded, or ``urdf`` is given for a robot that is not loaded from a
+            URDF file.
+        InputFileError: The file (or its URDF) is too large, not UTF-8, binary,
+            unreadable or nested too deeply.
+        WorkLimitError: More boxes, waypoints or samples than visway accepts.
     """
     file = Path(path)
     if not file.is_file():
@@ -172,16 +178,8 @@ def load_plan_file(path: str | Path, *, urdf: str | Path | None = None) -> PlanD
             expected="an existing visway.plan/1 file",
         )
     try:
-        data = file.read_bytes()
-    except OSError as exc:
-        raise PlanFileError(
-            f"cannot read {file}: {exc.strerror or exc}",
-            received=str(file),
-            expected="a readable visway.plan/1 file",
-        ) from exc
-    try:
-        raw = json.loads(data)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raw = parse_json(read_text_file(file, "plan file"), str(file))
+    except json.JSONDecodeError as exc:
         raise PlanFileError(
             f"{file} is not JSON: {exc}", received=str(file), expected="JSON"
         ) from exc
@@ -192,9 +190,10 @@ def load_plan_file(path: str | Path, *, urdf: str | Path | None = None) -> PlanD
             received=got,
             expected=PLAN_FORMAT,
         )
+    check_plan_counts(raw, str(file))
     try:
-        return _parse(raw, file.parent, urdf)
-    except PlanFileError:
+        doc = _parse(raw, file.parent, urdf)
+    except (PlanFileError, InputFileError):
         raise
     except VisWayError as exc:
         raise PlanFileError(f"{file}: {exc}", received=exc.received, expected=exc.expected) from exc
@@ -202,6 +201,9 @@ def load_plan_file(path: str | Path, *, urdf: str | Path | None = None) -> PlanD
         raise PlanFileError(
             f"{file}: malformed plan ({exc!r})", received=str(exc), expected=PLAN_FORMAT
         ) from exc
+    motions = {"waypoints": doc.waypoints, "samples.q": doc.q}
+    check_plan_values(str(file), doc.camera, doc.target, doc.robot, motions)
+    return doc
 
 
 def _limits(robot_raw: dict[str, Any]) -> dict[str, FloatArray]:
