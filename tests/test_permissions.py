@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from visway.cli.main import main
-from visway.errors import PlanFileError
+from visway.errors import UnreadableFileError
 from visway.io.atomic import write_atomic
 from visway.io.image_points import format_image_points, write_point_file
 from visway.io.plan_file import load_plan_file, write_plan
@@ -124,13 +124,17 @@ def test_an_unreadable_plan_file_is_a_plan_file_error(
     task, result = planned
     plan_json = write_plan(tmp_path / "plan.json", result, task)
 
-    def denied(self: Path) -> bytes:  # root reads any file, so the refusal is simulated
-        raise PermissionError(13, "Permission denied", str(self))
+    real_open = Path.open
 
-    monkeypatch.setattr(Path, "read_bytes", denied)
-    with pytest.raises(PlanFileError, match=r"cannot read .*Permission denied") as info:
+    def denied(self: Path, *args, **kwargs):  # type: ignore[no-untyped-def]
+        if self == plan_json:  # root reads any file, so the refusal is simulated
+            raise PermissionError(13, "Permission denied", str(self))
+        return real_open(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "open", denied)
+    with pytest.raises(UnreadableFileError, match=r"cannot read .*Permission denied") as info:
         load_plan_file(plan_json)
-    assert info.value.received == str(plan_json)
+    assert str(plan_json) in str(info.value)
     assert main(["check", str(plan_json)]) == 2
     err = capsys.readouterr().err
     assert "Permission denied" in err and "Traceback" not in err
