@@ -35,15 +35,20 @@ PROFILE_NOTES = {
     ),
     "plan1": (
         "Profile: the plan of experiment 1 is Python orchestration (pose chain, the IK above, "
-        "joint-limit checks, Trajectory objects, candidate records); the kernel calls are a "
-        "few microseconds of it."
+        "joint-limit checks, Trajectory objects, candidate records); since issue 18 every "
+        "accepted motion also carries the proof that it is visible at every instant (about "
+        "1,070 checked instants, ~2 ms here: see the 'motion check' cases), which is most of "
+        "the time now; the 1 ms goal predates that guarantee."
     ),
     "plan2": (
         "Profile: ~1,060 IBVS iterations at ~4 us each (camera pose and Jacobian, the 8-vertex "
         "interaction matrix and its normal equations, the eigenvalues of the 6x6 Gram matrix "
         "J J^T for the damping, two 6x6 solves); the remaining time is the candidate checks, "
-        "the waypoint recursion at 10x the frame rate and Python orchestration. The baseline "
-        "runs the same steps per iteration in NumPy + Pinocchio."
+        "the waypoint recursion and Python orchestration. Since issues 18 and 12 the "
+        "recursion proves every segment visible at every instant (~4 ms for the final "
+        "motion: 'motion check' cases) and the plan is offered to the fewest-waypoint "
+        "shortening (each hop tried is proven too); the 10 ms goal predates both. The "
+        "baseline runs the IBVS steps per iteration in NumPy + Pinocchio."
     ),
     "cold": (
         "Profile: a fresh process spends its time importing Pinocchio, NumPy, SciPy and "
