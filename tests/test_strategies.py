@@ -191,3 +191,13 @@ def test_options_can_turn_shortening_off_per_plan() -> None:
     task = load_scenario(SCENARIOS / "between_samples.toml").task
     opts = replace(PlannerOptions(), strategies=("direct", "ibvs"), shorten=False)
     assert plan(task, opts).waypoint_count >= plan(task, replace(opts, shorten=True)).waypoint_count
+
+
+def test_long_planning_prints_progress(capsys: pytest.CaptureFixture[str]) -> None:
+    lines: list[str] = []
+    task = load_scenario(SCENARIOS / "needs_sampling_joint_linear.toml").task
+    plan(task, progress=lines.append)
+    assert [line.split()[1] for line in lines] == ["ibvs", "constrained_ibvs", "sampling"]
+    assert "budget left" in lines[-1]
+    assert main(["plan", str(SCENARIOS / "needs_sampling_joint_linear.toml")]) == 0
+    assert "trying sampling (constrained_ibvs:" in capsys.readouterr().out

@@ -267,3 +267,17 @@ def test_the_urdf_option_is_refused_for_robots_not_loaded_from_a_urdf(
         load_plan_file(path, urdf=A465_URDF)
     assert main(["check", str(path), "--urdf", str(A465_URDF)]) == 2
     assert "not loaded from a URDF" in capsys.readouterr().err
+
+
+def test_an_oversized_mesh_is_refused_before_it_is_read(project: Path) -> None:
+    """Meshes go through the one input reader: a 300 MiB (sparse) mesh is a typed error."""
+    from visway._files import MAX_MESH_BYTES
+    from visway.errors import FileTooLargeError
+    from visway.preview import write_static_preview
+
+    mesh = project / "robot" / "meshes" / "tetra.stl"
+    with mesh.open("r+b") as handle:
+        handle.truncate(MAX_MESH_BYTES + 2**20)  # sparse: nothing is written to disk
+    with pytest.raises(FileTooLargeError, match="mesh file"):
+        write_static_preview(project / "plan.json", project / "preview.html")
+    assert not (project / "preview.html").exists()

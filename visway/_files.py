@@ -40,12 +40,14 @@ from visway.errors import (
 
 __all__ = [
     "MAX_FILE_BYTES",
+    "MAX_MESH_BYTES",
     "MAX_NESTING",
     "MAX_TOML_BYTES",
     "decode_text",
     "document_depth",
     "parse_json",
     "parse_toml",
+    "read_bytes_file",
     "read_text_file",
     "scan_nesting",
 ]
@@ -55,6 +57,8 @@ MAX_FILE_BYTES = 64 * 1024 * 1024
 #: Largest TOML file read [bytes]: 8 MiB; ``tomllib`` parses about 2 MB/s, and a scenario
 #: file is a few kB.
 MAX_TOML_BYTES = 8 * 1024 * 1024
+#: Size limit of a mesh file (STL, OBJ, Collada) [bytes].
+MAX_MESH_BYTES = 256 * 1024 * 1024
 #: Deepest nesting of a TOML or JSON document (arrays, tables, dotted-key parts).
 MAX_NESTING = 64
 
@@ -76,23 +80,21 @@ def _size(count: int) -> str:
     return f"{count} bytes"
 
 
-def read_text_file(path: str | Path, what: str, *, max_bytes: int = MAX_FILE_BYTES) -> str:
-    """The text of an input file, checked for size and encoding before it is parsed.
+def read_bytes_file(path: str | Path, what: str, *, max_bytes: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of an input file (text or binary, e.g. a mesh), checked for size first.
 
     Args:
         path: The file.
-        what: What it is, for messages (``"scenario file"``).
+        what: What it is, for messages (``"mesh file"``).
         max_bytes: Size limit [bytes]; the file's size is taken with ``stat`` first.
 
     Returns:
-        The decoded text (a UTF-8 byte-order mark dropped).
+        The file's bytes.
 
     Raises:
         UnreadableFileError: The file cannot be opened or read (missing, a directory,
             permission, I/O error).
         FileTooLargeError: Larger than ``max_bytes``.
-        FileEncodingError: A UTF-16/32 byte-order mark, or bytes that are not UTF-8.
-        NotTextFileError: NUL bytes: a binary file.
     """
     file = Path(path)
     source = str(path)
@@ -123,7 +125,28 @@ def read_text_file(path: str | Path, what: str, *, max_bytes: int = MAX_FILE_BYT
             received=f"> {max_bytes} bytes",
             expected=f"at most {max_bytes} bytes",
         )
-    return decode_text(data, source, what)
+    return data
+
+
+def read_text_file(path: str | Path, what: str, *, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The text of an input file, checked for size and encoding before it is parsed.
+
+    Args:
+        path: The file.
+        what: What it is, for messages (``"scenario file"``).
+        max_bytes: Size limit [bytes]; the file's size is taken with ``stat`` first.
+
+    Returns:
+        The decoded text (a UTF-8 byte-order mark dropped).
+
+    Raises:
+        UnreadableFileError: The file cannot be opened or read (missing, a directory,
+            permission, I/O error).
+        FileTooLargeError: Larger than ``max_bytes``.
+        FileEncodingError: A UTF-16/32 byte-order mark, or bytes that are not UTF-8.
+        NotTextFileError: NUL bytes: a binary file.
+    """
+    return decode_text(read_bytes_file(path, what, max_bytes=max_bytes), str(path), what)
 
 
 def _line(data: bytes, offset: int) -> int:

@@ -77,7 +77,7 @@ def run_plan(
         changes["shorten"] = shorten
     options = replace(sc.planner, **changes)
     try:
-        result = plan(task, options)
+        result = plan(task, options, progress=lambda line: print(f"  {line}", flush=True))
     except NoVisiblePlanError as exc:
         partial = exc.partial
         cands = partial.get("candidates") if isinstance(partial, dict) else partial

@@ -26,21 +26,21 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
+from visway._files import MAX_MESH_BYTES, read_bytes_file
 from visway.errors import PlanFileError
 
 __all__ = ["locate_urdf", "resolve_mesh", "sha256_file", "urdf_record", "visual_meshes"]
 
 _SHA256 = re.compile(r"[0-9a-f]{64}")
-_CHUNK = 1 << 20
 
 
-def sha256_file(path: Path) -> str:
-    """The SHA-256 of a file's bytes, as 64 lowercase hex digits."""
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        while chunk := handle.read(_CHUNK):
-            digest.update(chunk)
-    return digest.hexdigest()
+def sha256_file(path: Path, what: str = "file") -> str:
+    """The SHA-256 of a file's bytes, as 64 lowercase hex digits.
+
+    Read through the one input reader (:func:`visway._files.read_bytes_file`): a mesh larger
+    than :data:`visway._files.MAX_MESH_BYTES` or unreadable is a typed error.
+    """
+    return hashlib.sha256(read_bytes_file(path, what, max_bytes=MAX_MESH_BYTES)).hexdigest()
 
 
 def resolve_mesh(filename: str, urdf: Path) -> Path | None:
@@ -90,10 +90,10 @@ def urdf_record(urdf: Path, plan_dir: Path | None) -> dict[str, Any]:
     if plan_dir is not None and urdf.is_relative_to(base := plan_dir.resolve()):
         where = urdf.relative_to(base).as_posix()
     try:
-        digest = sha256_file(urdf)
+        digest = sha256_file(urdf, "URDF file")
     except OSError:
         return {"urdf": where}
-    meshes = {name: sha256_file(path) for name, path in visual_meshes(urdf).items()}
+    meshes = {name: sha256_file(p, "mesh file") for name, p in visual_meshes(urdf).items()}
     return {"urdf": where, "urdf_sha256": digest, "mesh_sha256": meshes}
 
 
@@ -108,7 +108,7 @@ def _recorded_hash(value: Any, key: str) -> str:
 
 
 def _check(path: Path, recorded: str, key: str, what: str) -> None:
-    actual = sha256_file(path)
+    actual = sha256_file(path, what.removeprefix("the ") + " file")
     if actual != recorded:
         raise PlanFileError(
             f"{key}: {what} {path} has SHA-256 {actual}, but the plan was made with one of "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import NoReturn
 
@@ -73,7 +74,11 @@ def _verified_choice(
     return None, None, None, tuple(updated)
 
 
-def plan(task: Task, options: PlannerOptions | None = None) -> Plan:
+def plan(
+    task: Task,
+    options: PlannerOptions | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Plan:
     """Plan a motion that keeps the target in view, trying the strategies in order.
 
     ``direct`` (the nearest IK solution whose direct motion is visible, eq. 7), then, when
@@ -86,6 +91,8 @@ def plan(task: Task, options: PlannerOptions | None = None) -> Plan:
     Args:
         task: The validated task.
         options: Planner settings.
+        progress: Called with one line for people each time a strategy after ``direct``
+            starts (long work: ``visway plan`` prints these).
 
     Returns:
         The plan; ``plan.strategy`` names the strategy that found it and ``plan.attempts``
@@ -152,6 +159,10 @@ def plan(task: Task, options: PlannerOptions | None = None) -> Plan:
         if t0 > deadline:
             attempts.append(StrategyAttempt(name, "time_budget_exhausted", "not started", 0.0))
             continue
+        if progress is not None:
+            last = attempts[-1] if attempts else None
+            after = f" ({last.strategy}: {last.outcome})" if last else ""
+            progress(f"trying {name}{after}, {deadline - t0:.1f} s of the budget left")
         try:
             if name == "sampling":
                 result = sampling_plan(task, candidates, edges, options, deadline)

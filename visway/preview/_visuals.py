@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+from visway._files import MAX_MESH_BYTES, read_bytes_file
+from visway.io.urdf_files import visual_meshes
 from visway.kinematics.robot import Robot
 from visway.preview._meshes import IndexedMesh, mesh_arrays, simplify
 from visway.typing import FloatArray
@@ -60,6 +63,8 @@ def _geometry_model(robot: Robot) -> Any:
     path = robot.urdf_path
     if path is None:
         return None
+    for mesh in visual_meshes(Path(path)).values():  # size and readability, before Pinocchio
+        read_bytes_file(mesh, "mesh file", max_bytes=MAX_MESH_BYTES)
     try:
         return pin.buildGeomFromUrdf(
             robot.model, str(path), pin.GeometryType.VISUAL, package_dirs=robot.package_dirs
