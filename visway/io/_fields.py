@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from visway.errors import ScenarioError, VisWayError
 from visway.geometry import as_transform, rpy_deg, transform_from
 
-__all__ = ["MAX_TRANSLATION_M", "Fields"]
+__all__ = ["MAX_TRANSLATION_M", "Fields", "joint_order_from_file"]
 
 #: Longest translation accepted in a pose of a file [m]; longer ones are unit mistakes.
 MAX_TRANSLATION_M = 100.0
@@ -230,3 +230,24 @@ class Fields:
                 received=name,
                 expected=sorted(self._used),
             )
+
+
+def joint_order_from_file(value: Any, dof: int) -> tuple[int, ...] | None:
+    """A file's 1-based ``joint_order`` (joint numbers in the order they move) as 0-based.
+
+    Scenario and plan files share the format; each reader raises its own error.
+
+    Args:
+        value: The raw value from the file.
+        dof: Number of arm joints.
+
+    Returns:
+        The 0-based order, or None when ``value`` is not a permutation of ``1..dof``.
+    """
+    if (
+        not isinstance(value, list)
+        or not all(isinstance(i, int) and not isinstance(i, bool) for i in value)
+        or sorted(value) != list(range(1, dof + 1))
+    ):
+        return None
+    return tuple(int(i) - 1 for i in value)

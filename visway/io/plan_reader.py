@@ -13,6 +13,7 @@ import numpy as np
 
 from visway._files import parse_json, read_text_file
 from visway.errors import InputFileError, PlanFileError, VisWayError
+from visway.io._fields import joint_order_from_file
 from visway.io.plausibility import check_plan_counts, check_plan_values
 from visway.io.urdf_files import locate_urdf
 from visway.kinematics.robot import Robot
@@ -334,15 +335,11 @@ def _joint_order(value: Any, interpolation: str, dof: int) -> tuple[int, ...] | 
     if value is None:
         return None
     expected = f"a permutation of 1..{dof}"
-    if (
-        interpolation != "joint_sequential"
-        or not isinstance(value, list)
-        or not all(isinstance(i, int) and not isinstance(i, bool) for i in value)
-        or sorted(value) != list(range(1, dof + 1))
-    ):
+    order = joint_order_from_file(value, dof) if interpolation == "joint_sequential" else None
+    if order is None:
         raise PlanFileError(
             f"joint_order: must be {expected} with joint_sequential, got {value!r}",
             received=value,
             expected=expected,
         )
-    return tuple(i - 1 for i in value)
+    return order

@@ -39,7 +39,7 @@ import numpy as np
 from visway._files import MAX_TOML_BYTES, decode_text, parse_toml, read_text_file
 from visway._limits import MAX_BOXES, check_count
 from visway.errors import InputFileError, ScenarioError, VisWayError
-from visway.io._fields import Fields
+from visway.io._fields import Fields, joint_order_from_file
 from visway.io.image_points import load_task_views
 from visway.io.plausibility import (
     check_box_size,
@@ -314,18 +314,15 @@ def _joint_order(fields: Fields, interpolation: str, dof: int) -> tuple[int, ...
             received=raw,
             expected="joint_sequential",
         )
-    if (
-        not isinstance(raw, list)
-        or not all(isinstance(i, int) and not isinstance(i, bool) for i in raw)
-        or sorted(raw) != list(range(1, dof + 1))
-    ):
+    order = joint_order_from_file(raw, dof)
+    if order is None:
         raise ScenarioError(
             f"must be {expected} (joint numbers in the order they move), got {raw!r}",
             key=fields.key("joint_order"),
             received=raw,
             expected=expected,
         )
-    return tuple(int(i) - 1 for i in raw)
+    return order
 
 
 def parse_scenario(

@@ -33,11 +33,17 @@ import numpy as np
 import pinocchio as pin
 
 from visway.kinematics.robot import Robot
-from visway.typing import FloatArray, IntArray
+from visway.typing import BoolArray, FloatArray, IntArray
 from visway.vision.camera import Camera
 from visway.vision.visibility import border_margins
 
 __all__ = ["ReferenceBounds", "reference_coupling"]
+
+
+def _prismatic(robot: Robot) -> BoolArray:
+    """Which arm joints (n,) of the Pinocchio model are prismatic (``JointModelP...``)."""
+    model = robot.model
+    return np.array([model.joints[i + 1].shortname()[10] == "P" for i in range(robot.dof)])
 
 
 def reference_coupling(robot: Robot) -> FloatArray:
@@ -48,7 +54,7 @@ def reference_coupling(robot: Robot) -> FloatArray:
     """
     model = robot.model
     n = robot.dof
-    prismatic = np.array([model.joints[i + 1].shortname()[10] == "P" for i in range(n)])
+    prismatic = _prismatic(robot)
     offsets = np.array([np.linalg.norm(model.jointPlacements[i + 1].translation) for i in range(n)])
     lim = robot.limits
     travel = np.where(prismatic, np.maximum(np.abs(lim.lower), np.abs(lim.upper)), 0.0)
@@ -88,10 +94,7 @@ class ReferenceBounds:
         self.robot = robot
         self.camera = camera
         self.points_in_base = np.asarray(points_in_base, dtype=np.float64)
-        model = robot.model
-        self._prismatic = np.array(
-            [model.joints[i + 1].shortname()[10] == "P" for i in range(robot.dof)]
-        )
+        self._prismatic = _prismatic(robot)
         self._coupling = reference_coupling(robot)
 
     def margin_geometry(self, q: FloatArray) -> FloatArray:
