@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import json
 import time
 import traceback
 from dataclasses import replace
@@ -70,6 +71,13 @@ def main() -> None:
     parser.add_argument(
         "--optimise-time", type=float, default=None, help="SamplingOptions.optimise_time_s [s]"
     )
+    parser.add_argument(
+        "--records",
+        type=Path,
+        default=None,
+        help="also write one JSON line per planned or failed task (index, interpolation, "
+        "outcome, inserted waypoints, time [s]) to this file",
+    )
     args = parser.parse_args()
     options = PlannerOptions()
     if args.optimise_time is not None:
@@ -83,6 +91,7 @@ def main() -> None:
     times: dict[str, list[float]] = collections.defaultdict(list)
     missed: list[Task] = []
     bugs: list[str] = []
+    records: list[dict[str, object]] = []
     start = time.perf_counter()
     for i in range(args.count):
         try:
@@ -99,6 +108,14 @@ def main() -> None:
         except NoVisiblePlanError as exc:
             counts[f"typed failure: {exc.reason}"] += 1
             per_interp[interp][f"failed: {exc.reason}"] += 1
+            records.append(
+                {
+                    "index": i,
+                    "interpolation": interp,
+                    "outcome": f"failed: {exc.reason}",
+                    "time_s": time.perf_counter() - t0,
+                }
+            )
             if exc.reason not in ("no_candidate_in_limits", "all_candidates_lose_target"):
                 missed.append(task)
                 times[interp].append(time.perf_counter() - t0)
@@ -126,6 +143,15 @@ def main() -> None:
             counts["BUG: plan fails re-check"] += 1
             continue
         counts[f"planned: {result.strategy}"] += 1
+        records.append(
+            {
+                "index": i,
+                "interpolation": interp,
+                "outcome": result.strategy,
+                "inserted": result.waypoint_count - 2,
+                "time_s": elapsed,
+            }
+        )
         per_interp[interp][result.strategy] += 1
         if result.strategy != "direct":
             for key in (interp, "all"):
@@ -188,6 +214,8 @@ def main() -> None:
         *bugs,
     ]
     args.out.write_text("\n".join(lines) + "\n")
+    if args.records is not None:
+        args.records.write_text("".join(json.dumps(r) + "\n" for r in records))
     print("\n".join(lines))
 
 

@@ -21,24 +21,20 @@ from visway.kinematics.robot import Robot
 from visway.planning.certificate import certificate_from
 from visway.planning.motion_check import MotionCheckOptions, motion_margin
 from visway.planning.path_margin import PATH_INTERPOLATIONS
-from visway.testing import make_task
+from visway.testing import make_task, named_robot
 from visway.trajectory import make_interpolator
 from visway.vision.margin_bound import ReferenceBounds
 from visway.vision.target import Box, Target
 from visway.vision.visibility import VisibilityChecker
 
-A465 = Robot.a465()
+A465 = named_robot("a465")
 JOINT_SPACE = sorted(PATH_INTERPOLATIONS)
-_UR5: list[Robot] = []
 
 
 def _robot(name: str) -> Robot:
-    if name == "a465":
-        return A465
-    pytest.importorskip("example_robot_data")
-    if not _UR5:
-        _UR5.append(Robot.from_name("ur5"))
-    return _UR5[0]
+    if name != "a465":
+        pytest.importorskip("example_robot_data")
+    return named_robot(name)
 
 
 def _case(rng: np.random.Generator, robot: Robot) -> tuple[VisibilityChecker, np.ndarray]:

@@ -1419,6 +1419,56 @@ def _geometry_buffers(n):
 
 
 @njit(cache=CACHE, inline="always")
+def _joint_axes(frames_R, axes, z_axis):
+    """Each joint's axis direction in the base (n, 3) into ``z_axis``, from its frame."""
+    for j in range(z_axis.shape[0]):
+        for r in range(3):
+            z_axis[j, r] = (
+                frames_R[j, r, 0] * axes[j, 0]
+                + frames_R[j, r, 1] * axes[j, 1]
+                + frames_R[j, r, 2] * axes[j, 2]
+            )
+
+
+@njit(cache=CACHE, inline="always")
+def _store_frames(work, out):
+    """The frames of the last :func:`_geometry_row` into ``out`` (12 + 6n,).
+
+    The camera's rotation (row-major, 9) and position (3) in the base, then each joint's
+    axis direction (3n) and origin (3n) in the base.
+    """
+    R, p, _, _, frames_p, z_axis = work
+    n = z_axis.shape[0]
+    for r in range(3):
+        for c in range(3):
+            out[3 * r + c] = R[r, c]
+        out[9 + r] = p[r]
+    for j in range(n):
+        for r in range(3):
+            out[12 + 3 * j + r] = z_axis[j, r]
+            out[12 + 3 * n + 3 * j + r] = frames_p[j, r]
+
+
+@njit(cache=CACHE)
+def joint_frames(chain, q):
+    """Per sample (K, 12 + 6n): camera rotation and position, joint axes and origins (base).
+
+    The layout of :func:`_store_frames`: what the second-order bound of
+    :func:`advance_margin` starts from.
+    """
+    K = q.shape[0]
+    n = chain[0].shape[0]
+    out = np.empty((K, 12 + 6 * n))
+    work = _geometry_buffers(n)
+    R, p, tmp, frames_R, frames_p, z_axis = work
+    for k in range(K):
+        _camera_pose(chain, q[k], R, p, tmp, frames_R, frames_p)
+        _joint_axes(frames_R, chain[1], z_axis)
+        _store_frames(work, out[k])
+    return out
+
+
+@njit(cache=CACHE, inline="always")
 def _geometry_row(chain, q, points, cam, work, row):
     """One row of :func:`margin_geometry` for the joints ``q`` (n,) into ``row``.
 
@@ -1431,13 +1481,7 @@ def _geometry_row(chain, q, points, cam, work, row):
     P = points.shape[0]
     _camera_pose(chain, q, R, p, tmp, frames_R, frames_p)
     row[0] = _sample_margin(R, p, points, cam)
-    for j in range(n):
-        for r in range(3):
-            z_axis[j, r] = (
-                frames_R[j, r, 0] * axes[j, 0]
-                + frames_R[j, r, 1] * axes[j, 1]
-                + frames_R[j, r, 2] * axes[j, 2]
-            )
+    _joint_axes(frames_R, axes, z_axis)
     for a in range(P):
         X, Y, Z = _in_camera(R, p, points, a)
         u = fx * X / Z + cx
@@ -1668,20 +1712,21 @@ def _reserve(rows, count, extra):
 
 
 @njit(cache=CACHE, inline="always")
-def _interval_terms(pts, a, b, n, types, coupling, near, delta, shift, turn):
+def _interval_terms(pts, a, b, n, types, coupling, near, delta, shift, turn, proven):
     """``(lower, fall)`` [px] of the interval between path points ``a`` and ``b``.
 
-    ``lower = min(max(from a, from b), m_a, m_b)`` is the proven bound inside the interval;
-    ``fall`` how far the bound lies below the ends' margins (``inf`` when not finite).
+    ``lower = min(max(from a, from b, proven), m_a, m_b)`` is the proven bound inside the
+    interval (``proven``: the floor the walk's step proved, ``-inf`` if none); ``fall`` how
+    far the bound lies below the ends' margins (``inf`` when not finite).
     """
-    ga = pts[a, 2 + n :]
-    gb = pts[b, 2 + n :]
+    ga = pts[a, 2 + n : pts.shape[1] - 12 - 6 * n]
+    gb = pts[b, 2 + n : pts.shape[1] - 12 - 6 * n]
     la, lb = _interval_lower(
         ga, gb, pts[a, 2 : 2 + n], pts[b, 2 : 2 + n], types, coupling, near, delta, shift, turn
     )
     ma = ga[0]
     mb = gb[0]
-    lower = min(max(la, lb), min(ma, mb))
+    lower = min(max(max(la, lb), proven), min(ma, mb))
     fa = ma - la
     fb = mb - lb
     fall = max(fa, fb) if math.isfinite(fa) and math.isfinite(fb) else np.inf
@@ -1705,7 +1750,7 @@ def _line_coefficients(g, waypoints, j, coupling, types, work):
     |dq_j|``). The step search evaluates it in O(P); the intervals' bounds stay
     :func:`margin_lower`'s.
     """
-    delta, shift, turn, _, coef = work
+    delta, shift, turn, coef = work[0], work[1], work[2], work[4]
     n = delta.shape[0]
     P = coef.shape[0]
     _travel(waypoints[j], waypoints[j + 1], coupling, delta, shift, turn)
@@ -1727,22 +1772,130 @@ def _line_coefficients(g, waypoints, j, coupling, types, work):
 
 
 @njit(cache=CACHE, inline="always")
-def _reaches(
-    pts, a, j, xa, x, floor, n, waypoints, move_start, move_end, types, coupling, near, work
-):
+def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work):
+    """Per vertex (P, 18) into ``work[5]``: the second-order bound from a point on a line.
+
+    On segment ``j`` of a straight line (all joints revolute) a base-fixed vertex ``P`` is,
+    in the camera frame, ``p(h) = R(h)^T (P - c(h))`` at the fraction ``h`` from the point
+    (``frames``: :func:`_store_frames`, ``g``: its :func:`margin_geometry` row). With
+    ``Δ = q1 - q0``, ``p'(0) = -R^T sum_j Δ_j z_j x (P - o_j)`` exactly and
+    ``|p''| <= sum_b |Δ_b| (|Δ_b| + 2 sum_{a>b} |Δ_a|) r_b(h)`` with ``r_b(h) <= r_b +
+    h (s_b + |P - o_b| A_b) + h^2 s_b A_b / 2`` the distance to axis ``b`` (``s``, ``A`` of
+    :func:`_travel`, per unit of ``h``; ``work[0..2]`` hold them for this segment). Every
+    border condition "margin ``>= floor``" is ``l . p >= 0`` for a fixed ``l`` (while ``Z >
+    0``): ``l = (f_x, 0, c_x - m - floor)`` for ``u - m >= floor``, likewise the other three,
+    and ``Z - near > 0`` for the near plane. Hence over ``[0, h]`` each is at least
+    ``alpha + beta h - gamma h^2 B(h)`` (concave in the step, so checked at ``h``), stored
+    per vertex as ``(alpha, beta, gamma)`` for the four borders and the near plane
+    (``gamma = |l| / 2``) and ``B``'s coefficients ``(e0, e1, e2)``:
+    ``B(h) = e0 + h (e1 + h e2)``.
+    """
+    delta, shift, turn, weight, _, tay = work[0], work[1], work[2], work[6], work[4], work[5]
+    n = delta.shape[0]
+    P = tay.shape[0]
+    fx, fy, cx, cy, width, height, margin, near = cam
+    acc = 0.0
+    for b in range(n - 1, -1, -1):
+        weight[b] = delta[b] * (delta[b] + 2.0 * acc)
+        acc += delta[b]
+    kl = cx - margin - floor
+    kr = width - margin - floor - cx
+    kt = cy - margin - floor
+    kb = height - margin - floor - cy
+    gl = 0.5 * math.sqrt(fx * fx + kl * kl)
+    gr = 0.5 * math.sqrt(fx * fx + kr * kr)
+    gt = 0.5 * math.sqrt(fy * fy + kt * kt)
+    gb = 0.5 * math.sqrt(fy * fy + kb * kb)
+    for v in range(P):
+        dx = points[v, 0] - frames[9]
+        dy = points[v, 1] - frames[10]
+        dz = points[v, 2] - frames[11]
+        X = frames[0] * dx + frames[3] * dy + frames[6] * dz
+        Y = frames[1] * dx + frames[4] * dy + frames[7] * dz
+        Z = frames[2] * dx + frames[5] * dy + frames[8] * dz
+        wx = 0.0
+        wy = 0.0
+        wz = 0.0
+        for i in range(n):
+            di = waypoints[j + 1, i] - waypoints[j, i]
+            zx = frames[12 + 3 * i]
+            zy = frames[13 + 3 * i]
+            zz = frames[14 + 3 * i]
+            ex = points[v, 0] - frames[12 + 3 * n + 3 * i]
+            ey = points[v, 1] - frames[13 + 3 * n + 3 * i]
+            ez = points[v, 2] - frames[14 + 3 * n + 3 * i]
+            wx += di * (zy * ez - zz * ey)
+            wy += di * (zz * ex - zx * ez)
+            wz += di * (zx * ey - zy * ex)
+        X1 = -(frames[0] * wx + frames[3] * wy + frames[6] * wz)
+        Y1 = -(frames[1] * wx + frames[4] * wy + frames[7] * wz)
+        Z1 = -(frames[2] * wx + frames[5] * wy + frames[8] * wz)
+        base = 1 + 5 * P + v * n
+        e0 = 0.0
+        e1 = 0.0
+        e2 = 0.0
+        for b in range(n):
+            e0 += weight[b] * g[base + P * n + b]
+            e1 += weight[b] * (shift[b] + g[base + b] * turn[b])
+            e2 += weight[b] * (0.5 * shift[b] * turn[b])
+        tay[v, 0] = fx * X + kl * Z
+        tay[v, 1] = fx * X1 + kl * Z1
+        tay[v, 2] = gl
+        tay[v, 3] = kr * Z - fx * X
+        tay[v, 4] = kr * Z1 - fx * X1
+        tay[v, 5] = gr
+        tay[v, 6] = fy * Y + kt * Z
+        tay[v, 7] = fy * Y1 + kt * Z1
+        tay[v, 8] = gt
+        tay[v, 9] = kb * Z - fy * Y
+        tay[v, 10] = kb * Z1 - fy * Y1
+        tay[v, 11] = gb
+        tay[v, 12] = Z - near
+        tay[v, 13] = Z1
+        tay[v, 14] = 0.5
+        tay[v, 15] = e0
+        tay[v, 16] = e1
+        tay[v, 17] = e2
+
+
+@njit(cache=CACHE, inline="always")
+def _taylor_holds(tay, v, h):
+    """Vertex ``v``'s second-order bound (:func:`_taylor_coefficients`) holds over ``[0, h]``."""
+    B = h * h * (tay[v, 15] + h * (tay[v, 16] + h * tay[v, 17]))
+    for k in range(4):
+        if not (tay[v, 3 * k] + h * tay[v, 3 * k + 1] - tay[v, 3 * k + 2] * B >= 0.0):
+            return False
+    return tay[v, 12] + h * tay[v, 13] - tay[v, 14] * B > 0.0
+
+
+@njit(cache=CACHE, inline="always")
+def _reaches(pts, a, j, xa, x, floor, n, path, work):
     """The bound from point ``a`` (at ``xa``) up to parameter ``x`` of segment ``j`` is ``>= floor``.
 
-    On a line from the cubic of :func:`_line_coefficients` (computed for ``a``), else from
-    the joints at ``x`` (:func:`_travel`, :func:`_side_lower`).
+    On a line, per vertex, the cubic of :func:`_line_coefficients` or else the second-order
+    bound of :func:`_taylor_coefficients` (both computed for ``a``; the second only when
+    ``work[5]`` has rows): either proves the vertex. Else from the joints at ``x``
+    (:func:`_travel`, :func:`_side_lower`). ``path`` is ``(waypoints, move_start, move_end,
+    types, coupling, near)``.
     """
-    delta, shift, turn, qt, coef = work
-    g = pts[a, 2 + n :]
+    waypoints, move_start, move_end, types, coupling, near = path
+    delta, shift, turn, qt, coef, tay = work[0], work[1], work[2], work[3], work[4], work[5]
+    g = pts[a, 2 + n : pts.shape[1] - 12 - 6 * n]
     if move_start.shape[0] == 0:
         h = x - xa
         P = coef.shape[0]
+        first = True
         for v in range(P):
             d = h * (coef[v, 0] + h * (coef[v, 1] + h * coef[v, 2]))
-            if _moved_margin(g, P, v, d, near) < floor:
+            if not (_moved_margin(g, P, v, d, near) >= floor):
+                first = False
+                break
+        if first:
+            return True
+        if tay.shape[0] != P:
+            return False
+        for v in range(P):  # noqa: SIM110 (a generator in all() does not compile)
+            if not _taylor_holds(tay, v, h):
                 return False
         return True
     _path_joints(waypoints, move_start, move_end, j, x, qt)
@@ -1751,126 +1904,75 @@ def _reaches(
 
 
 @njit(cache=CACHE, inline="always")
-def _advance(
-    pts, a, j, xa, xe, guess, floor, n, waypoints, move_start, move_end, types, coupling, near, work
-):
+def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, cam):
     """How far the path can advance from point ``a`` (at ``xa``) with the bound ``>= floor``.
 
     The first trial step is ``guess`` (the walk's previous step; the whole rest at first),
     doubled while the bound holds and halved until it holds; then
     :data:`PATH_BISECTIONS` bisections between the last step that holds and the first that
-    does not. Returns ``xe`` when the bound holds up to it, and also when no step longer than
-    :data:`PATH_SHORTEST` holds (that interval is not refined).
+    does not. Returns ``(x, proven)``: ``x = xe`` when the bound holds up to it, and also,
+    with ``proven`` False, when no step longer than :data:`PATH_SHORTEST` holds (that
+    interval is not refined). ``path`` as :func:`_reaches`; the point's frames start at
+    column ``frames_at`` of ``pts``.
     """
-    if move_start.shape[0] == 0:
-        _line_coefficients(pts[a, 2 + n :], waypoints, j, coupling, types, work)
+    waypoints = path[0]
+    if path[1].shape[0] == 0:
+        g = pts[a, 2 + n : frames_at]
+        _line_coefficients(g, waypoints, j, path[4], path[3], work)
+        if work[5].shape[0] > 0:
+            _taylor_coefficients(pts[a, frames_at:], g, points, cam, waypoints, j, floor, work)
     rest = xe - xa
     h = min(guess, rest)
-    if _reaches(
-        pts,
-        a,
-        j,
-        xa,
-        xe if h >= rest else xa + h,
-        floor,
-        n,
-        waypoints,
-        move_start,
-        move_end,
-        types,
-        coupling,
-        near,
-        work,
-    ):
+    if _reaches(pts, a, j, xa, xe if h >= rest else xa + h, floor, n, path, work):
         if h >= rest:
-            return xe
+            return xe, True
         lo = h
         hi = rest
         while True:
             h = min(2.0 * lo, rest)
-            if not _reaches(
-                pts,
-                a,
-                j,
-                xa,
-                xe if h >= rest else xa + h,
-                floor,
-                n,
-                waypoints,
-                move_start,
-                move_end,
-                types,
-                coupling,
-                near,
-                work,
-            ):
+            if not _reaches(pts, a, j, xa, xe if h >= rest else xa + h, floor, n, path, work):
                 hi = h
                 break
             if h >= rest:
-                return xe
+                return xe, True
             lo = h
     else:
         hi = h
         ok = False
         while not ok and h > PATH_SHORTEST:
             h = 0.5 * h
-            ok = _reaches(
-                pts,
-                a,
-                j,
-                xa,
-                xa + h,
-                floor,
-                n,
-                waypoints,
-                move_start,
-                move_end,
-                types,
-                coupling,
-                near,
-                work,
-            )
+            ok = _reaches(pts, a, j, xa, xa + h, floor, n, path, work)
         if not ok:
-            return xe
+            return xe, False
         lo = h
     for _ in range(PATH_BISECTIONS):
         mid = 0.5 * (lo + hi)
-        if _reaches(
-            pts,
-            a,
-            j,
-            xa,
-            xa + mid,
-            floor,
-            n,
-            waypoints,
-            move_start,
-            move_end,
-            types,
-            coupling,
-            near,
-            work,
-        ):
+        if _reaches(pts, a, j, xa, xa + mid, floor, n, path, work):
             lo = mid
         else:
             hi = mid
-    return xa + lo
+    return xa + lo, True
 
 
 @njit(cache=CACHE, inline="always")
 def _add_point(pts, count, j, x, chain, points, cam, waypoints, move_start, move_end, geo_work):
-    """Point ``count`` of the path: parameter ``x`` of segment ``j``, its joints and geometry."""
+    """Point ``count`` of the path: parameter ``x`` of segment ``j``, its joints and geometry.
+
+    And its frames (:func:`_store_frames`) in the last ``12 + 6n`` columns.
+    """
     n = waypoints.shape[1]
+    frames_at = pts.shape[1] - 12 - 6 * n
     pts[count, 0] = x
     pts[count, 1] = j
     q = pts[count, 2 : 2 + n]
     _path_joints(waypoints, move_start, move_end, j, x, q)
-    _geometry_row(chain, q, points, cam, geo_work, pts[count, 2 + n :])
+    _geometry_row(chain, q, points, cam, geo_work, pts[count, 2 + n : frames_at])
+    _store_frames(geo_work, pts[count, frames_at:])
     return pts[count, 2 + n]
 
 
 @njit(cache=CACHE, inline="always")
-def _add_interval(iv, ni, pts, a, b, j, xa, xb, n, types, coupling, near, work):
+def _add_interval(iv, ni, pts, a, b, j, xa, xb, n, types, coupling, near, work, proven):
     """Interval row ``ni`` of ``iv`` (grown as needed): ends, segment, parameters, bound, fall."""
     iv = _reserve(iv, ni, 1)
     delta, shift, turn = work[0], work[1], work[2]
@@ -1879,7 +1981,9 @@ def _add_interval(iv, ni, pts, a, b, j, xa, xb, n, types, coupling, near, work):
     iv[ni, 2] = j
     iv[ni, 3] = xa
     iv[ni, 4] = xb
-    iv[ni, 5], iv[ni, 6] = _interval_terms(pts, a, b, n, types, coupling, near, delta, shift, turn)
+    iv[ni, 5], iv[ni, 6] = _interval_terms(
+        pts, a, b, n, types, coupling, near, delta, shift, turn, proven
+    )
     return iv
 
 
@@ -1936,9 +2040,23 @@ def advance_margin(
             for i in range(n):
                 if waypoints[j + 1, i] != waypoints[j, i]:
                     spans[j] = 1.0
-    pts = np.empty((M + 256, 2 + n + G))  # per point: x, segment, joints, geometry
+    frames_at = 2 + n + G
+    pts = np.empty((M + 256, frames_at + 12 + 6 * n))  # x, segment, joints, geometry, frames
     geo_work = _geometry_buffers(n)
-    work = (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((P, 3)))
+    revolute = True
+    for i in range(n):
+        if types[i] == 1:
+            revolute = False
+    work = (
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty((P, 3)),
+        np.empty((P if revolute else 0, 18)),  # the second-order bound: revolute chains
+        np.empty(n),
+    )
+    path = (waypoints, move_start, move_end, types, coupling, near)
     checked = np.inf
     worst_point = 0
     for k in range(M):
@@ -1947,7 +2065,8 @@ def advance_margin(
         pts[k, 1] = j
         for i in range(n):
             pts[k, 2 + i] = waypoints[k, i]
-        _geometry_row(chain, pts[k, 2 : 2 + n], points, cam, geo_work, pts[k, 2 + n :])
+        _geometry_row(chain, pts[k, 2 : 2 + n], points, cam, geo_work, pts[k, 2 + n : frames_at])
+        _store_frames(geo_work, pts[k, frames_at:])
         if pts[k, 2 + n] < checked:
             checked = pts[k, 2 + n]
             worst_point = k
@@ -1989,6 +2108,7 @@ def advance_margin(
             while True:
                 b = end
                 xb = xe
+                proven = -np.inf
                 if not (checked >= 0.0):
                     pass  # a checked point already loses the target: the rest is one interval
                 elif count >= max_instants:
@@ -1996,23 +2116,11 @@ def advance_margin(
                     segment_done[j] = False
                 else:
                     floor = checked - tolerance if phase == 1 else min(checked - tolerance, 0.0)
-                    xb = _advance(
-                        pts,
-                        a,
-                        j,
-                        xa,
-                        xe,
-                        step,
-                        floor,
-                        n,
-                        waypoints,
-                        move_start,
-                        move_end,
-                        types,
-                        coupling,
-                        near,
-                        work,
+                    xb, ok = _advance(
+                        pts, a, j, xa, xe, step, floor, n, path, work, frames_at, points, cam
                     )
+                    if ok:
+                        proven = floor
                     step = xb - xa
                     if xb < xe:
                         pts = _reserve(pts, count, 1)
@@ -2036,7 +2144,9 @@ def advance_margin(
                             worst_point = b
                     else:
                         xb = xe
-                out = _add_interval(out, no, pts, a, b, j, xa, xb, n, types, coupling, near, work)
+                out = _add_interval(
+                    out, no, pts, a, b, j, xa, xb, n, types, coupling, near, work, proven
+                )
                 no += 1
                 if b == end:
                     break

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from functools import cache
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -34,12 +35,19 @@ __all__ = [
     "look_at",
     "make_plan_file",
     "make_task",
+    "named_robot",
     "random_corner_checker",
     "random_segment_checker",
     "random_task",
     "recheck",
     "task_to_toml",
 ]
+
+
+@cache
+def named_robot(name: str) -> Robot:
+    """The A465 (``"a465"``) or an example-robot-data arm by name, built once per process."""
+    return Robot.a465() if name == "a465" else Robot.from_name(name)
 
 
 def look_at(

@@ -15,7 +15,9 @@ import numpy as np
 
 from visway._checks import integer_at_least, number_in_range
 from visway.errors import InvalidInputError
+from visway.kinematics.robot import Robot
 from visway.typing import BoolArray, FloatArray, IntArray
+from visway.vision.camera import Camera
 
 __all__ = [
     "ADVANCEMENTS",
@@ -40,6 +42,10 @@ class MarginBounds(Protocol):
     :class:`visway.vision.visibility.VisibilityChecker` and
     :class:`visway.vision.margin_bound.ReferenceBounds` implement it.
     """
+
+    robot: Robot
+    camera: Camera
+    points_in_base: FloatArray
 
     def margin_geometry(self, q: FloatArray) -> FloatArray:
         """(K, G) per-sample geometry of ``q`` (K, n); column 0 is the margin [px]."""

@@ -13,12 +13,14 @@ start at the waypoints: no frame-rate samples are needed for the proof, since ev
 of the motion is a point of the path and every point of the path is passed at an instant.
 
 Each segment is walked from its start: from a checked point the path advances as far as
-the bound from that point stays at or above the floor (the step is found by halving and six
-bisections, so it is within 1.6 % of the longest such step), and the point there is
-checked. The floor is the smallest checked margin less the tolerance, and at most zero: this
-first pass is the yes/no certificate (``resolve_minimum=False``). To resolve the minimum,
-every interval whose bound then lies below the smallest checked margin less the tolerance
-is walked again with that floor (an interval keeps its first bound if the second walk's is
+the bound from that point stays at or above the floor (the step is found by doubling or
+halving and four bisections, so it is within 6.25 % of the longest such step), and the
+point there is checked. On a straight line of a revolute chain the bound is the first-order
+one or else the second-order one (:class:`~visway.vision.margin_bound.SecondOrderBound`).
+The floor is the smallest checked margin less the tolerance, and at most zero: this first
+pass is the yes/no certificate (``resolve_minimum=False``). To resolve the minimum, every
+interval whose bound then lies below the smallest checked margin less the tolerance is
+walked again with that floor (an interval keeps its first bound if the second walk's is
 lower: both are proofs). A checked margin below zero ends the walks. On a
 :class:`~visway.vision.visibility.VisibilityChecker` without a scene the whole advancement
 is one call of ``_kernels.advance_margin``; :func:`reference_advance` is its plain twin, the
@@ -47,6 +49,7 @@ from visway.trajectory.joint_sequential import SequentialSegmentPlan
 from visway.trajectory.lspb import LSPBSegmentPlan
 from visway.trajectory.quintic import QuinticSegmentPlan
 from visway.typing import BoolArray, FloatArray, IntArray
+from visway.vision.margin_bound import SecondOrderBound
 from visway.vision.visibility import PathAdvance, VisibilityChecker
 
 __all__ = ["PATH_INTERPOLATIONS", "path_margin", "reference_advance"]
@@ -102,7 +105,10 @@ def path_margin(
     if isinstance(bounds, VisibilityChecker):
         out = bounds.advance_margin(wp, start, end, spans, refine)
     if out is None:
-        out = reference_advance(bounds, wp, start, end, spans, refine)
+        second = None
+        if not sequential:
+            second = SecondOrderBound.of(bounds.robot, bounds.camera, bounds.points_in_base)
+        out = reference_advance(bounds, wp, start, end, spans, refine, second)
     seg, local = out.worst_segment, out.worst_parameter
     if isinstance(plan, LINE_PLANS):
         local = _line_time(plan, seg, local, float(durations[seg]))
@@ -161,30 +167,44 @@ class _Walk:
         start: FloatArray,
         end: FloatArray,
         spans: FloatArray,
+        second: SecondOrderBound | None,
     ) -> None:
         self.bounds, self.wp, self.start, self.end = bounds, wp, start, end
+        self.second = second
         S = wp.shape[0] - 1
         self.x = [0.0] * S + [float(spans[S - 1])]
         self.owner = [min(k, S - 1) for k in range(S + 1)]
         self.q = [row for row in wp]
         self.geo = list(bounds.margin_geometry(wp))
+        self.frames = [second.frames(row) for row in wp] if second is not None else []
         self.checked = float(min(g[0] for g in self.geo))
         self.worst = int(np.argmin([g[0] for g in self.geo]))
 
     def reaches(self, a: int, seg: int, x: float, floor: float) -> bool:
-        """The bound from point ``a`` up to parameter ``x`` of ``seg`` is ``>= floor``."""
+        """The bound from point ``a`` up to parameter ``x`` of ``seg`` is ``>= floor``.
+
+        The first-order bound, or else (on a line, with ``second``) the second-order one.
+        """
         qt = _path_joints(self.wp, self.start, self.end, seg, x)
         geo = np.stack([self.geo[a], self.geo[a]])
         low = self.bounds.margin_lower(geo, np.stack([self.q[a], qt]))
-        return bool(low[0, 0] >= floor)
+        if low[0, 0] >= floor:
+            return True
+        if self.second is None:
+            return False
+        line = self.wp[seg + 1] - self.wp[seg]
+        h = x - self.x[a]
+        return self.second.holds(self.frames[a], self.geo[a], line, floor, h)
 
-    def advance(self, a: int, seg: int, xa: float, xe: float, guess: float, floor: float) -> float:
-        """The twin of ``_kernels._advance``."""
+    def advance(
+        self, a: int, seg: int, xa: float, xe: float, guess: float, floor: float
+    ) -> tuple[float, bool]:
+        """The twin of ``_kernels._advance``: how far, and whether the step is proven."""
         rest = xe - xa
         h = min(guess, rest)
         if self.reaches(a, seg, xe if h >= rest else xa + h, floor):
             if h >= rest:
-                return xe
+                return xe, True
             lo, hi = h, rest
             while True:
                 h = min(2.0 * lo, rest)
@@ -192,7 +212,7 @@ class _Walk:
                     hi = h
                     break
                 if h >= rest:
-                    return xe
+                    return xe, True
                 lo = h
         else:
             hi, ok = h, False
@@ -200,7 +220,7 @@ class _Walk:
                 h = 0.5 * h
                 ok = self.reaches(a, seg, xa + h, floor)
             if not ok:
-                return xe
+                return xe, False
             lo = h
         for _ in range(PATH_BISECTIONS):
             mid = 0.5 * (lo + hi)
@@ -208,12 +228,14 @@ class _Walk:
                 lo = mid
             else:
                 hi = mid
-        return xa + lo
+        return xa + lo, True
 
     def add(self, seg: int, x: float) -> int:
         """A new checked point; its index."""
         q = _path_joints(self.wp, self.start, self.end, seg, x)
         g = self.bounds.margin_geometry(q[None])[0]
+        if self.second is not None:
+            self.frames.append(self.second.frames(q))
         self.x.append(x)
         self.owner.append(seg)
         self.q.append(q)
@@ -222,13 +244,18 @@ class _Walk:
             self.checked, self.worst = float(g[0]), len(self.geo) - 1
         return len(self.geo) - 1
 
-    def interval(self, a: int, b: int, seg: int, xa: float, xb: float) -> list[float]:
-        """An interval row as the kernel keeps it: ends, segment, parameters, bound, fall."""
+    def interval(
+        self, a: int, b: int, seg: int, xa: float, xb: float, proven: float
+    ) -> list[float]:
+        """An interval row as the kernel keeps it: ends, segment, parameters, bound, fall.
+
+        ``proven`` is the floor the walk's step proved (``-inf`` if none).
+        """
         low = self.bounds.margin_lower(
             np.stack([self.geo[a], self.geo[b]]), np.stack([self.q[a], self.q[b]])
         )[0]
         ma, mb = float(self.geo[a][0]), float(self.geo[b][0])
-        lower = min(max(low[0], low[1]), min(ma, mb))
+        lower = min(max(max(low[0], low[1]), proven), min(ma, mb))
         with np.errstate(invalid="ignore"):
             fa, fb = ma - low[0], mb - low[1]
         fall = max(fa, fb) if np.isfinite(fa) and np.isfinite(fb) else np.inf
@@ -242,10 +269,13 @@ def reference_advance(
     move_end: FloatArray,
     spans: FloatArray,
     refine: tuple[float, bool, int],
+    second: SecondOrderBound | None = None,
 ) -> PathAdvance:
     """The plain twin of ``_kernels.advance_margin``: the same walks, on any bound.
 
-    Arguments as :meth:`visway.vision.visibility.VisibilityChecker.advance_margin`.
+    Arguments as :meth:`visway.vision.visibility.VisibilityChecker.advance_margin`;
+    ``second``, the second-order bound of straight lines (the kernel's for a revolute
+    chain), is not used on a staircase.
     """
     tol, resolve, most = refine
     wp = np.asarray(waypoints, dtype=np.float64)
@@ -253,7 +283,9 @@ def reference_advance(
     if spans.shape[0] == 0:  # straight lines
         move_start, move_end = np.zeros((S, wp.shape[1])), np.ones((S, wp.shape[1]))
         spans = np.any(wp[1:] != wp[:-1], axis=1).astype(np.float64)
-    walk = _Walk(bounds, wp, move_start, move_end, spans)
+    else:
+        second = None
+    walk = _Walk(bounds, wp, move_start, move_end, spans, second)
     done = np.ones(S, dtype=bool)
     complete = True
     jobs = [[j, j + 1, j, 0.0, float(spans[j])] for j in range(S) if spans[j] > 0.0]
@@ -269,7 +301,7 @@ def reference_advance(
             step = xe - xa
             first = len(rows)
             while True:
-                b, xb = end, xe
+                b, xb, proven = end, xe, -np.inf
                 if not (walk.checked >= 0.0):
                     pass  # a checked point already loses the target: the rest is one interval
                 elif len(walk.geo) >= most:
@@ -277,13 +309,15 @@ def reference_advance(
                     done[seg] = False
                 else:
                     c = walk.checked - tol
-                    xb = walk.advance(a, seg, xa, xe, step, c if phase == 1 else min(c, 0.0))
+                    floor = c if phase == 1 else min(c, 0.0)
+                    xb, ok = walk.advance(a, seg, xa, xe, step, floor)
+                    proven = floor if ok else -np.inf
                     step = xb - xa
                     if xb < xe:
                         b = walk.add(seg, xb)
                     else:
                         xb = xe
-                rows.append(walk.interval(a, b, seg, xa, xb))
+                rows.append(walk.interval(a, b, seg, xa, xb, proven))
                 if b == end:
                     break
                 a, xa = b, xb

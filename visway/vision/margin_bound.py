@@ -32,12 +32,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from visway.errors import InvalidInputError
 from visway.kinematics.robot import Robot
 from visway.typing import BoolArray, FloatArray, IntArray
 from visway.vision.camera import Camera
 from visway.vision.visibility import border_margins
 
-__all__ = ["ReferenceBounds", "reference_coupling"]
+__all__ = ["ReferenceBounds", "SecondOrderBound", "reference_coupling"]
 
 
 def _prismatic(robot: Robot) -> BoolArray:
@@ -197,3 +198,133 @@ class ReferenceBounds:
             low = np.where(z - d > cam.near_m, low, -np.inf)
             out[:, side] = low.min(axis=1) if P else np.inf
         return out
+
+
+class SecondOrderBound:
+    """The second-order bound on a straight joint-space line: plain Pinocchio + NumPy twin.
+
+    The twin of the kernel's ``_taylor_coefficients`` / ``_taylor_holds`` (see
+    ``docs/guarantees.md``, "The second-order bound"). From a point ``q`` on the line
+    ``q0 -> q1`` of a chain of revolute joints, the camera-frame vertex ``p(h)`` (``h`` the
+    fraction of the line travelled from the point) has the exact derivative
+    ``p'(0) = -R^T sum_j Δ_j z_j x (P - o_j)`` (``Δ = q1 - q0``) and
+    ``|p''| <= sum_b |Δ_b| (|Δ_b| + 2 sum_{a>b} |Δ_a|) r_b(h)``, ``r_b(h) <= r_b +
+    h (s_b + |P - o_b| A_b) + h^2 s_b A_b / 2``. Each border condition "margin ``>= floor``"
+    is linear in ``p`` while ``Z > 0`` (``l . p >= 0``), so over ``[0, h]`` it is at least
+    ``l . p(0) + h l . p'(0) - h^2 |l| max|p''| / 2``, and ``Z`` at least ``Z(0) + h Z'(0) -
+    h^2 max|p''| / 2``.
+
+    Args:
+        robot: The robot with its camera mount (all joints revolute).
+        camera: The camera.
+        points_in_base: (P, 3) target vertices in the base frame [m].
+
+    Raises:
+        InvalidInputError: The robot has a prismatic joint.
+    """
+
+    def __init__(self, robot: Robot, camera: Camera, points_in_base: FloatArray) -> None:
+        if _prismatic(robot).any():
+            raise InvalidInputError(
+                "the second-order bound takes revolute joints only",
+                received=[robot.model.joints[i + 1].shortname() for i in range(robot.dof)],
+                expected="revolute joints",
+            )
+        self.robot = robot
+        self.camera = camera
+        self.points_in_base = np.asarray(points_in_base, dtype=np.float64)
+        self._coupling = reference_coupling(robot)
+
+    @classmethod
+    def of(
+        cls, robot: Robot, camera: Camera, points_in_base: FloatArray
+    ) -> SecondOrderBound | None:
+        """The bound for this robot, or None when it has a prismatic joint."""
+        return None if _prismatic(robot).any() else cls(robot, camera, points_in_base)
+
+    def frames(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Camera rotation (3, 3) and position (3,), joint axes (n, 3), origins (n, 3) (base)."""
+        robot = self.robot
+        model = robot.model
+        data = model.createData()
+        n = robot.dof
+        pin.framesForwardKinematics(model, data, np.asarray(q, dtype=np.float64))
+        camera_in_base = data.oMf[model.getFrameId(robot.flange_frame)].homogeneous
+        camera_in_base = camera_in_base @ robot.camera_in_flange
+        origins = np.array([data.oMi[i + 1].translation for i in range(n)])
+        axes = np.array(
+            [data.oMi[i + 1].rotation @ _joint_axis(model.joints[i + 1]) for i in range(n)]
+        )
+        return camera_in_base[:3, :3], camera_in_base[:3, 3], axes, origins
+
+    def velocity(
+        self, frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray], line: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The vertices (P, 3) [m] in the camera frame and their exact rate ``p'(0)`` [m].
+
+        Args:
+            frames: :meth:`frames` at the point.
+            line: (n,) ``Δ = q1 - q0`` [rad] of the line (the rate is per unit fraction).
+        """
+        rot, pos, axes, origins = frames
+        pts = self.points_in_base
+        p0: FloatArray = (pts - pos) @ rot  # R^T (P - c)
+        w = np.cross(axes[None], pts[:, None, :] - origins[None]) * line[None, :, None]
+        p1: FloatArray = -(w.sum(axis=1) @ rot)
+        return p0, p1
+
+    def curvature(self, geometry: FloatArray, line: FloatArray, h: float) -> FloatArray:
+        """Per vertex (P,): a bound on ``|p''|`` [m] over the step ``[0, h]`` of the line.
+
+        Args:
+            geometry: The point's row of :meth:`ReferenceBounds.margin_geometry`.
+            line: (n,) ``Δ = q1 - q0`` [rad] of the line.
+            h: The step [fraction of the line].
+        """
+        P, n = self.points_in_base.shape[0], line.shape[0]
+        delta = np.abs(line)
+        shift = delta @ self._coupling  # s_j = sum_{i<j} |Δ_i| C_ij
+        turn = delta @ np.triu(np.ones((n, n)), 1)  # A_j = sum_{i<j} |Δ_i|
+        later = np.concatenate([np.cumsum(delta[::-1])[::-1][1:], [0.0]])
+        weight = delta * (delta + 2.0 * later)
+        dist = geometry[1 + 5 * P : 1 + 5 * P + P * n].reshape(P, n)
+        radius = geometry[1 + 5 * P + P * n :].reshape(P, n)
+        e0 = radius @ weight
+        e1 = (shift + dist * turn) @ weight
+        e2 = float((0.5 * shift * turn) @ weight)
+        out: FloatArray = e0 + h * (e1 + h * e2)
+        return out
+
+    def holds(
+        self,
+        frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        geometry: FloatArray,
+        line: FloatArray,
+        floor: float,
+        h: float,
+    ) -> bool:
+        """Every vertex keeps a margin ``>= floor`` [px] over the step ``[0, h]`` of the line.
+
+        Args:
+            frames: :meth:`frames` at the point.
+            geometry: The point's row of :meth:`ReferenceBounds.margin_geometry`.
+            line: (n,) ``Δ = q1 - q0`` [rad] of the line (per unit fraction).
+            floor: The margin to prove [px].
+            h: The step [fraction of the line].
+        """
+        p0, p1 = self.velocity(frames, line)
+        bound = h * h * self.curvature(geometry, line, h)  # h^2 max |p''| over the step
+        cam = self.camera
+        m = cam.margin_px
+        rows = [
+            (cam.fx, 0.0, cam.cx - m - floor),
+            (-cam.fx, 0.0, cam.width - m - floor - cam.cx),
+            (0.0, cam.fy, cam.cy - m - floor),
+            (0.0, -cam.fy, cam.height - m - floor - cam.cy),
+        ]
+        for row in rows:
+            ell = np.array(row)
+            low = p0 @ ell + h * (p1 @ ell) - 0.5 * float(np.linalg.norm(ell)) * bound
+            if not bool(np.all(low >= 0.0)):
+                return False
+        return bool(np.all(p0[:, 2] - cam.near_m + h * p1[:, 2] - 0.5 * bound > 0.0))

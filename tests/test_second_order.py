@@ -1,0 +1,159 @@
+"""The second-order bound of the path certificate on straight joint-space lines (issue 15).
+
+Each piece of :class:`~visway.vision.margin_bound.SecondOrderBound` against plain numbers:
+the kernel's frames against Pinocchio's, the exact rate ``p'(0)`` against central finite
+differences, the curvature bound against second differences at dense instants of the step
+(the largest measured / bound ratio is printed), and a step it says holds against the
+margin at dense instants. ``tests/test_path_margin.py`` checks that the kernel's walk (which
+uses the same bound inline) takes the same points as the twin's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from visway import _kernels
+from visway.errors import InvalidInputError
+from visway.kinematics.robot import Robot
+from visway.testing import named_robot
+from visway.vision.camera import xc_hr70
+from visway.vision.margin_bound import ReferenceBounds, SecondOrderBound
+from visway.vision.target import Box, Target
+from visway.vision.visibility import VisibilityChecker
+
+A465 = named_robot("a465")
+RATIOS: list[float] = []
+
+
+def _robot(name: str) -> Robot:
+    if name != "a465":
+        pytest.importorskip("example_robot_data")
+    return named_robot(name)
+
+
+def _case(
+    rng: np.random.Generator, robot: Robot
+) -> tuple[VisibilityChecker, np.ndarray, np.ndarray]:
+    """A box in front of the camera at ``q`` and a line ``Δ`` of up to 0.05-1.5 rad per joint."""
+    lo, hi = robot.limits.lower, robot.limits.upper
+    q = rng.uniform(np.maximum(lo, -2.0), np.minimum(hi, 2.0))
+    line = rng.uniform(-1.0, 1.0, robot.dof) * rng.choice([0.05, 0.3, 1.5])
+    cam = robot.camera_pose(q)
+    obj = np.eye(4)
+    obj[:3, 3] = cam[:3, 3] + cam[:3, 2] * rng.uniform(0.3, 0.9)
+    camera = replace(
+        xc_hr70(rng.uniform(3.5, 12.0)),
+        margin_px=float(rng.uniform(0.0, 40.0)),
+        near_m=float(rng.uniform(0.01, 0.2)),
+    )
+    target = Target((Box(rng.uniform(0.05, 0.25, 3)),))
+    return VisibilityChecker(robot, camera, target, obj), q, line
+
+
+def _in_camera(robot: Robot, points: np.ndarray, q: np.ndarray) -> np.ndarray:
+    pose = robot.camera_pose(q)
+    out: np.ndarray = (points - pose[:3, 3]) @ pose[:3, :3]
+    return out
+
+
+class _Setup(NamedTuple):
+    robot: Robot
+    rng: np.random.Generator
+    checker: VisibilityChecker
+    q: np.ndarray
+    line: np.ndarray
+    second: SecondOrderBound
+    frames: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    geometry: np.ndarray
+
+
+def _setup(seed: int, robot_name: str) -> _Setup:
+    robot = _robot(robot_name)
+    rng = np.random.default_rng(seed)
+    checker, q, line = _case(rng, robot)
+    pts = checker.points_in_base
+    second = SecondOrderBound(robot, checker.camera, pts)
+    geometry = ReferenceBounds(robot, checker.camera, pts).margin_geometry(q[None])[0]
+    return _Setup(robot, rng, checker, q, line, second, second.frames(q), geometry)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), robot_name=st.sampled_from(["a465", "ur5"]))
+def test_the_rate_is_exact_and_the_curvature_bound_holds(seed: int, robot_name: str) -> None:
+    robot, rng, checker, q, line, second, frames, geometry = _setup(seed, robot_name)
+    pts = checker.points_in_base
+    # the kernel's frames (what advance_margin stores per point) are Pinocchio's
+    kernel = _kernels.joint_frames(robot.chain.kernel_chain().astuple(), q[None])[0]
+    n = robot.dof
+    np.testing.assert_allclose(kernel[:9].reshape(3, 3), frames[0], atol=1e-12)
+    np.testing.assert_allclose(kernel[9:12], frames[1], atol=1e-12)
+    np.testing.assert_allclose(kernel[12 : 12 + 3 * n].reshape(n, 3), frames[2], atol=1e-12)
+    np.testing.assert_allclose(kernel[12 + 3 * n :].reshape(n, 3), frames[3], atol=1e-12)
+    p0, p1 = second.velocity(frames, line)
+    np.testing.assert_allclose(p0, _in_camera(robot, pts, q), atol=1e-12)
+    eps = 1e-6
+    fd = (_in_camera(robot, pts, q + eps * line) - _in_camera(robot, pts, q - eps * line)) / (
+        2 * eps
+    )
+    np.testing.assert_allclose(p1, fd, rtol=1e-6, atol=1e-7)
+    h = float(rng.choice([0.05, 0.3, 1.0]))
+    bound = second.curvature(geometry, line, h)
+    eps = 1e-4
+    worst = 0.0
+    for t in np.linspace(0.0, h, 25):
+        acc = (
+            _in_camera(robot, pts, q + (t + eps) * line)
+            - 2.0 * _in_camera(robot, pts, q + t * line)
+            + _in_camera(robot, pts, q + (t - eps) * line)
+        ) / eps**2
+        worst = max(worst, float((np.linalg.norm(acc, axis=1) / bound).max()))
+    RATIOS.append(worst)
+    assert worst <= 1.0 + 1e-4
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), robot_name=st.sampled_from(["a465", "ur5"]))
+def test_a_step_that_holds_keeps_the_margin_at_dense_instants(seed: int, robot_name: str) -> None:
+    _, rng, checker, q, line, second, frames, geometry = _setup(seed, robot_name)
+    margin = float(geometry[0])
+    if not margin > -40.0:
+        return  # the point itself is far outside: nothing to prove
+    floor = float(rng.uniform(-50.0, margin))
+    for h in (1e-3, 1e-2, 0.05, 0.2, 0.5, 1.0):
+        if not second.holds(frames, geometry, line, floor, h):
+            continue
+        dense = checker.margins(q + np.linspace(0.0, h, 400)[:, None] * line)
+        assert dense.min() >= floor - 1e-9
+
+
+_SLIDER = """<?xml version="1.0"?>
+<robot name="slider">
+  <link name="base"/><link name="l1"/><link name="tool"/>
+  <joint name="j1" type="prismatic"><parent link="base"/><child link="l1"/>
+    <axis xyz="1 0 0"/><limit lower="-0.5" upper="0.5" effort="1" velocity="0.5"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="tool"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_prismatic_chains_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "slider.urdf"
+    path.write_text(_SLIDER)
+    robot = Robot.from_urdf(path, "tool")
+    assert SecondOrderBound.of(robot, xc_hr70(), np.zeros((1, 3))) is None
+    with pytest.raises(InvalidInputError, match="revolute"):
+        SecondOrderBound(robot, xc_hr70(), np.zeros((1, 3)))
+
+
+def test_report_the_largest_ratio() -> None:
+    if RATIOS:
+        print(f"\nlargest measured |p''| / bound: {max(RATIOS):.3f} over {len(RATIOS)} steps")
