@@ -3,7 +3,7 @@
 Each piece of :class:`~visway.vision.margin_bound.SecondOrderBound` against plain numbers:
 the kernel's frames against Pinocchio's, the exact rate ``p'(0)`` against central finite
 differences, the curvature bound against second differences at dense instants of the step
-(the largest measured / bound ratio is printed), and a step it says holds against the
+(the largest measured / bound ratio is printed), and the step it takes against the
 margin at dense instants. ``tests/test_path_margin.py`` checks that the kernel's walk (which
 uses the same bound inline) takes the same points as the twin's.
 """
@@ -118,19 +118,23 @@ def test_the_rate_is_exact_and_the_curvature_bound_holds(seed: int, robot_name: 
     assert worst <= 1.0 + 1e-4
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+STEPS: list[float] = []
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**32 - 1), robot_name=st.sampled_from(["a465", "ur5"]))
-def test_a_step_that_holds_keeps_the_margin_at_dense_instants(seed: int, robot_name: str) -> None:
+def test_the_step_keeps_the_margin_at_dense_instants(seed: int, robot_name: str) -> None:
     _, rng, checker, q, line, second, frames, geometry = _setup(seed, robot_name)
     margin = float(geometry[0])
-    if not margin > -40.0:
-        return  # the point itself is far outside: nothing to prove
-    floor = float(rng.uniform(-50.0, margin))
-    for h in (1e-3, 1e-2, 0.05, 0.2, 0.5, 1.0):
-        if not second.holds(frames, geometry, line, floor, h):
-            continue
-        dense = checker.margins(q + np.linspace(0.0, h, 400)[:, None] * line)
-        assert dense.min() >= floor - 1e-9
+    if not margin > 0.0:
+        return  # the walk starts from checked points at or above the floor
+    floor = float(rng.uniform(-20.0, margin))
+    rest = float(rng.choice([0.05, 0.3, 1.0]))
+    h = second.step(frames, geometry, line, floor, rest)
+    assert 0.0 <= h <= rest
+    STEPS.append(h / rest)
+    dense = checker.margins(q + np.linspace(0.0, h, 400)[:, None] * line)
+    assert dense.min() >= floor - 1e-9
 
 
 _SLIDER = """<?xml version="1.0"?>
@@ -157,3 +161,5 @@ def test_prismatic_chains_are_refused(tmp_path: Path) -> None:
 def test_report_the_largest_ratio() -> None:
     if RATIOS:
         print(f"\nlargest measured |p''| / bound: {max(RATIOS):.3f} over {len(RATIOS)} steps")
+    if STEPS:
+        print(f"steps: median {np.median(STEPS):.3f} of the rest ({len(STEPS)} steps)")

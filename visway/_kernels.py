@@ -1788,7 +1788,7 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work):
     ``alpha + beta h - gamma h^2 B(h)`` (concave in the step, so checked at ``h``), stored
     per vertex as ``(alpha, beta, gamma)`` for the four borders and the near plane
     (``gamma = |l| / 2``) and ``B``'s coefficients ``(e0, e1, e2)``:
-    ``B(h) = e0 + h (e1 + h e2)``.
+    ``B(h) = e0 + h (e1 + h e2)``; :func:`_taylor_step` solves them for the step.
     """
     delta, shift, turn, weight, _, tay = work[0], work[1], work[2], work[6], work[4], work[5]
     n = delta.shape[0]
@@ -1858,44 +1858,80 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work):
         tay[v, 17] = e2
 
 
+#: The second-order step is taken this much short of the bound's root (rounding).
+TAYLOR_SAFETY = 0.999
+#: Rounds of the second-order step: each bounds the curvature over twice the last step.
+TAYLOR_ROUNDS = 3
+
+
 @njit(cache=CACHE, inline="always")
-def _taylor_holds(tay, v, h):
-    """Vertex ``v``'s second-order bound (:func:`_taylor_coefficients`) holds over ``[0, h]``."""
-    B = h * h * (tay[v, 15] + h * (tay[v, 16] + h * tay[v, 17]))
-    for k in range(4):
-        if not (tay[v, 3 * k] + h * tay[v, 3 * k + 1] - tay[v, 3 * k + 2] * B >= 0.0):
-            return False
-    return tay[v, 12] + h * tay[v, 13] - tay[v, 14] * B > 0.0
+def _taylor_root(alpha, beta, c):
+    """The positive root of ``alpha + beta h - c h^2`` (``alpha >= 0``, ``c >= 0``); inf if none."""
+    if not (alpha > 0.0):
+        return 0.0
+    disc = math.sqrt(beta * beta + 4.0 * c * alpha)
+    if beta >= 0.0:
+        return np.inf if c <= 0.0 else (beta + disc) / (2.0 * c)
+    return 2.0 * alpha / (disc - beta)
+
+
+@njit(cache=CACHE, inline="always")
+def _taylor_bounded_step(tay, H):
+    """The longest step ``<= H`` with every bound of :func:`_taylor_coefficients` ``>= 0``.
+
+    The curvature is bounded over ``[0, H]`` (``B(H)``), so each bound is a concave
+    quadratic in the step and its positive root is where it ends.
+    """
+    P = tay.shape[0]
+    h = H
+    for v in range(P):
+        B = tay[v, 15] + H * (tay[v, 16] + H * tay[v, 17])
+        for k in range(5):
+            r = TAYLOR_SAFETY * _taylor_root(
+                tay[v, 3 * k], tay[v, 3 * k + 1], tay[v, 3 * k + 2] * B
+            )
+            if r < h:
+                h = r
+    return h
+
+
+@njit(cache=CACHE, inline="always")
+def _taylor_step(tay, rest):
+    """The second-order step from a point on a line, at most ``rest`` (fraction of the line).
+
+    First with the curvature bounded over ``rest``, then :data:`TAYLOR_ROUNDS` times over
+    twice the step so far (a step found with the bound over ``H >= step`` holds: the
+    curvature bound only grows with ``H``); the longest is kept.
+    """
+    h = _taylor_bounded_step(tay, rest)
+    for _ in range(TAYLOR_ROUNDS):
+        top = min(2.0 * h, rest)
+        if top <= h:
+            break
+        g = _taylor_bounded_step(tay, top)
+        if g <= h:
+            break
+        h = g
+    return h
 
 
 @njit(cache=CACHE, inline="always")
 def _reaches(pts, a, j, xa, x, floor, n, path, work):
     """The bound from point ``a`` (at ``xa``) up to parameter ``x`` of segment ``j`` is ``>= floor``.
 
-    On a line, per vertex, the cubic of :func:`_line_coefficients` or else the second-order
-    bound of :func:`_taylor_coefficients` (both computed for ``a``; the second only when
-    ``work[5]`` has rows): either proves the vertex. Else from the joints at ``x``
-    (:func:`_travel`, :func:`_side_lower`). ``path`` is ``(waypoints, move_start, move_end,
+    On a line from the cubic of :func:`_line_coefficients` (computed for ``a``), else from
+    the joints at ``x`` (:func:`_travel`, :func:`_side_lower`). ``path`` is ``(waypoints, move_start, move_end,
     types, coupling, near)``.
     """
     waypoints, move_start, move_end, types, coupling, near = path
-    delta, shift, turn, qt, coef, tay = work[0], work[1], work[2], work[3], work[4], work[5]
+    delta, shift, turn, qt, coef = work[0], work[1], work[2], work[3], work[4]
     g = pts[a, 2 + n : pts.shape[1] - 12 - 6 * n]
     if move_start.shape[0] == 0:
         h = x - xa
         P = coef.shape[0]
-        first = True
         for v in range(P):
             d = h * (coef[v, 0] + h * (coef[v, 1] + h * coef[v, 2]))
-            if not (_moved_margin(g, P, v, d, near) >= floor):
-                first = False
-                break
-        if first:
-            return True
-        if tay.shape[0] != P:
-            return False
-        for v in range(P):  # noqa: SIM110 (a generator in all() does not compile)
-            if not _taylor_holds(tay, v, h):
+            if _moved_margin(g, P, v, d, near) < floor:
                 return False
         return True
     _path_joints(waypoints, move_start, move_end, j, x, qt)
@@ -1907,7 +1943,9 @@ def _reaches(pts, a, j, xa, x, floor, n, path, work):
 def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, cam):
     """How far the path can advance from point ``a`` (at ``xa``) with the bound ``>= floor``.
 
-    The first trial step is ``guess`` (the walk's previous step; the whole rest at first),
+    On a straight line of a revolute chain, the second-order step of :func:`_taylor_step`
+    (closed form). Otherwise the first-order bound is searched: the first trial step is
+    ``guess`` (the walk's previous step; the whole rest at first),
     doubled while the bound holds and halved until it holds; then
     :data:`PATH_BISECTIONS` bisections between the last step that holds and the first that
     does not. Returns ``(x, proven)``: ``x = xe`` when the bound holds up to it, and also,
@@ -1916,12 +1954,19 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
     column ``frames_at`` of ``pts``.
     """
     waypoints = path[0]
+    rest = xe - xa
     if path[1].shape[0] == 0:
         g = pts[a, 2 + n : frames_at]
-        _line_coefficients(g, waypoints, j, path[4], path[3], work)
-        if work[5].shape[0] > 0:
+        if work[5].shape[0] > 0:  # a revolute chain: the second-order step, in closed form
+            _travel(waypoints[j], waypoints[j + 1], path[4], work[0], work[1], work[2])
             _taylor_coefficients(pts[a, frames_at:], g, points, cam, waypoints, j, floor, work)
-    rest = xe - xa
+            h = _taylor_step(work[5], rest)
+            if h >= rest:
+                return xe, True
+            if not (h > PATH_SHORTEST):
+                return xe, False
+            return xa + h, True
+        _line_coefficients(g, waypoints, j, path[4], path[3], work)
     h = min(guess, rest)
     if _reaches(pts, a, j, xa, xe if h >= rest else xa + h, floor, n, path, work):
         if h >= rest:
@@ -2041,7 +2086,7 @@ def advance_margin(
                 if waypoints[j + 1, i] != waypoints[j, i]:
                     spans[j] = 1.0
     frames_at = 2 + n + G
-    pts = np.empty((M + 256, frames_at + 12 + 6 * n))  # x, segment, joints, geometry, frames
+    pts = np.empty((M + 30, frames_at + 12 + 6 * n))  # x, segment, joints, geometry, frames
     geo_work = _geometry_buffers(n)
     revolute = True
     for i in range(n):

@@ -70,6 +70,10 @@ MARGIN_BLOCK: Final[int]
 PATH_SHORTEST: Final[float]
 #: Bisections of one advancement step (advance_margin).
 PATH_BISECTIONS: Final[int]
+#: The second-order step is taken this much short of the bound's root (advance_margin).
+TAYLOR_SAFETY: Final[float]
+#: Rounds of the second-order step (advance_margin).
+TAYLOR_ROUNDS: Final[int]
 
 IBVS_RUNNING: Final[int]
 IBVS_CONVERGED: Final[int]
@@ -162,6 +166,9 @@ def ik_dls_runs(
 
 def ik_distinct_rows(q: FloatArray, revolute: BoolArray, tol: float) -> IntArray:
     """Indices of the rows of ``q`` (S, n) unlike every earlier kept row."""
+
+def joint_frames(chain: Chain | ChainTuple, q: FloatArray) -> FloatArray:
+    """Per sample (K, 12 + 6n): camera rotation, position; joint axes, origins (base)."""
 
 def margin_geometry(
     chain: Chain | ChainTuple,

@@ -181,26 +181,25 @@ class _Walk:
         self.worst = int(np.argmin([g[0] for g in self.geo]))
 
     def reaches(self, a: int, seg: int, x: float, floor: float) -> bool:
-        """The bound from point ``a`` up to parameter ``x`` of ``seg`` is ``>= floor``.
-
-        The first-order bound, or else (on a line, with ``second``) the second-order one.
-        """
+        """The bound from point ``a`` up to parameter ``x`` of ``seg`` is ``>= floor``."""
         qt = _path_joints(self.wp, self.start, self.end, seg, x)
         geo = np.stack([self.geo[a], self.geo[a]])
         low = self.bounds.margin_lower(geo, np.stack([self.q[a], qt]))
-        if low[0, 0] >= floor:
-            return True
-        if self.second is None:
-            return False
-        line = self.wp[seg + 1] - self.wp[seg]
-        h = x - self.x[a]
-        return self.second.holds(self.frames[a], self.geo[a], line, floor, h)
+        return bool(low[0, 0] >= floor)
 
     def advance(
         self, a: int, seg: int, xa: float, xe: float, guess: float, floor: float
     ) -> tuple[float, bool]:
         """The twin of ``_kernels._advance``: how far, and whether the step is proven."""
         rest = xe - xa
+        if self.second is not None:  # a line of a revolute chain: the second-order step
+            line = self.wp[seg + 1] - self.wp[seg]
+            h = self.second.step(self.frames[a], self.geo[a], line, floor, rest)
+            if h >= rest:
+                return xe, True
+            if not h > PATH_SHORTEST:
+                return xe, False
+            return xa + h, True
         h = min(guess, rest)
         if self.reaches(a, seg, xe if h >= rest else xa + h, floor):
             if h >= rest:

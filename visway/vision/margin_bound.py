@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from visway._kernels import TAYLOR_ROUNDS, TAYLOR_SAFETY
 from visway.errors import InvalidInputError
 from visway.kinematics.robot import Robot
 from visway.typing import BoolArray, FloatArray, IntArray
@@ -295,36 +296,67 @@ class SecondOrderBound:
         out: FloatArray = e0 + h * (e1 + h * e2)
         return out
 
-    def holds(
+    def step(
         self,
         frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
         geometry: FloatArray,
         line: FloatArray,
         floor: float,
-        h: float,
-    ) -> bool:
-        """Every vertex keeps a margin ``>= floor`` [px] over the step ``[0, h]`` of the line.
+        rest: float,
+    ) -> float:
+        """The longest step (at most ``rest``) over which every margin stays ``>= floor``.
+
+        The twin of ``_kernels._taylor_step``: with the curvature bounded over ``H``
+        (first ``rest``, then up to three times twice the step so far), each border and
+        the near plane is a concave quadratic in the step; the smallest positive root,
+        times :data:`~visway._kernels.TAYLOR_SAFETY`, is a step that holds.
 
         Args:
             frames: :meth:`frames` at the point.
             geometry: The point's row of :meth:`ReferenceBounds.margin_geometry`.
             line: (n,) ``Δ = q1 - q0`` [rad] of the line (per unit fraction).
             floor: The margin to prove [px].
-            h: The step [fraction of the line].
+            rest: The longest step wanted [fraction of the line].
         """
         p0, p1 = self.velocity(frames, line)
-        bound = h * h * self.curvature(geometry, line, h)  # h^2 max |p''| over the step
         cam = self.camera
         m = cam.margin_px
-        rows = [
-            (cam.fx, 0.0, cam.cx - m - floor),
-            (-cam.fx, 0.0, cam.width - m - floor - cam.cx),
-            (0.0, cam.fy, cam.cy - m - floor),
-            (0.0, -cam.fy, cam.height - m - floor - cam.cy),
-        ]
-        for row in rows:
-            ell = np.array(row)
-            low = p0 @ ell + h * (p1 @ ell) - 0.5 * float(np.linalg.norm(ell)) * bound
-            if not bool(np.all(low >= 0.0)):
-                return False
-        return bool(np.all(p0[:, 2] - cam.near_m + h * p1[:, 2] - 0.5 * bound > 0.0))
+        ell = np.array(
+            [
+                (cam.fx, 0.0, cam.cx - m - floor),
+                (-cam.fx, 0.0, cam.width - m - floor - cam.cx),
+                (0.0, cam.fy, cam.cy - m - floor),
+                (0.0, -cam.fy, cam.height - m - floor - cam.cy),
+            ]
+        )
+        alpha = np.concatenate([p0 @ ell.T, p0[:, 2:] - cam.near_m], axis=1)  # (P, 5)
+        beta = np.concatenate([p1 @ ell.T, p1[:, 2:]], axis=1)
+        gamma = np.concatenate([0.5 * np.linalg.norm(ell, axis=1), [0.5]])
+
+        def bounded(top: float) -> float:
+            c = gamma[None, :] * self.curvature(geometry, line, top)[:, None]
+            return float(min(top, TAYLOR_SAFETY * float(_roots(alpha, beta, c).min())))
+
+        h = bounded(rest)
+        for _ in range(TAYLOR_ROUNDS):
+            top = min(2.0 * h, rest)
+            if top <= h:
+                break
+            g = bounded(top)
+            if g <= h:
+                break
+            h = g
+        return h
+
+
+def _roots(alpha: FloatArray, beta: FloatArray, c: FloatArray) -> FloatArray:
+    """Positive roots of ``alpha + beta h - c h^2`` (``c >= 0``).
+
+    ``inf`` where there is none, 0 where ``alpha <= 0``.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = np.sqrt(beta * beta + 4.0 * c * alpha)
+        up = np.where(c <= 0.0, np.inf, (beta + disc) / (2.0 * c))
+        down = 2.0 * alpha / (disc - beta)
+    out: FloatArray = np.where(alpha > 0.0, np.where(beta >= 0.0, up, down), 0.0)
+    return out
