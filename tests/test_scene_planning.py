@@ -432,7 +432,10 @@ def test_an_obstacle_seen_only_between_frames_is_caught() -> None:
     result = plan(cell, DIRECT)
     assert result.chosen_index == 2
     assert result.candidates[6].verdict == "occluded"
-    assert "between frames" in result.candidates[6].detail
+    # caught by the proof's checked points when one lands in the shadow, else by the re-check
+    # at 10x (whose sample 15 is the ball's instant); either way between two frames
+    detail = result.candidates[6].detail
+    assert "occluded between frames" in detail or "occluded samples" in detail
 
 
 def test_a_task_in_a_cell_pickles() -> None:

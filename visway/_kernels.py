@@ -1887,9 +1887,13 @@ def _taylor_bounded_step(tay, H):
     for v in range(P):
         B = tay[v, 15] + H * (tay[v, 16] + H * tay[v, 17])
         for k in range(5):
-            r = TAYLOR_SAFETY * _taylor_root(
-                tay[v, 3 * k], tay[v, 3 * k + 1], tay[v, 3 * k + 2] * B
-            )
+            alpha = tay[v, 3 * k]
+            beta = tay[v, 3 * k + 1]
+            c = tay[v, 3 * k + 2] * B
+            x = h / TAYLOR_SAFETY
+            if alpha + x * (beta - c * x) >= 0.0:
+                continue  # the root lies beyond the step so far: no square root needed
+            r = TAYLOR_SAFETY * _taylor_root(alpha, beta, c)
             if r < h:
                 h = r
     return h

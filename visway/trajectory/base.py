@@ -285,12 +285,10 @@ class PiecewiseInterpolator(ABC):
         ):
             plan = self.plan(wp, limits)
             durations = np.asarray(plan.durations, dtype=np.float64)
-            if (
-                durations.shape == (wp.shape[0] - 1,)
-                and math.isfinite(float(durations.sum()))
-                and float(durations.min()) >= 0.0
-            ):
-                return wp, plan, durations
+            if durations.shape == (wp.shape[0] - 1,):
+                values = durations.tolist()  # a few floats: Python's reductions are cheaper
+                if math.isfinite(sum(values)) and min(values) >= 0.0:
+                    return wp, plan, durations
         wp = validate_waypoints(waypoints, limits)
         plan, durations = self._checked_plan(wp, limits)
         return wp, plan, durations

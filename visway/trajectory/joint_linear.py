@@ -22,8 +22,8 @@ def joint_linear_durations(waypoints: FloatArray, limits: JointLimits) -> FloatA
     Returns:
         ``max_i |q[j+1, i] - q[j, i]| / vmax_i`` per segment, shape (M - 1,).
     """
-    dq = np.abs(np.diff(waypoints, axis=0))
-    out: FloatArray = np.max(dq / limits.velocity, axis=1)
+    dq = np.abs(waypoints[1:] - waypoints[:-1])  # np.diff, without its per-call overhead
+    out: FloatArray = (dq / limits.velocity).max(axis=1)
     return out
 
 
