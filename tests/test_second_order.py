@@ -24,7 +24,7 @@ from visway.errors import InvalidInputError
 from visway.kinematics.robot import Robot
 from visway.testing import named_robot
 from visway.vision.camera import xc_hr70
-from visway.vision.margin_bound import ReferenceBounds, SecondOrderBound
+from visway.vision.margin_bound import ReferenceBounds, SecondOrderBound, reference_coupling
 from visway.vision.target import Box, Target
 from visway.vision.visibility import VisibilityChecker
 
@@ -104,7 +104,7 @@ def test_the_rate_is_exact_and_the_curvature_bound_holds(seed: int, robot_name: 
     )
     np.testing.assert_allclose(p1, fd, rtol=1e-6, atol=1e-7)
     h = float(rng.choice([0.05, 0.3, 1.0]))
-    bound = second.curvature(geometry, line, h)
+    bound = second.curvature(frames, geometry, line, h)
     eps = 1e-4
     worst = 0.0
     for t in np.linspace(0.0, h, 25):
@@ -119,6 +119,7 @@ def test_the_rate_is_exact_and_the_curvature_bound_holds(seed: int, robot_name: 
 
 
 STEPS: list[float] = []
+INTERVALS: list[float] = []
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -132,9 +133,42 @@ def test_the_step_keeps_the_margin_at_dense_instants(seed: int, robot_name: str)
     rest = float(rng.choice([0.05, 0.3, 1.0]))
     h = second.step(frames, geometry, line, floor, rest)
     assert 0.0 <= h <= rest
+    # the kernel's step from the same point (what advance_margin takes) is the twin's
+    kernel = _kernels.second_order_step(
+        checker.robot.chain.kernel_chain().astuple(),
+        checker.points_in_base,
+        checker.camera.kernel_intrinsics().astuple(),
+        reference_coupling(checker.robot),
+        np.stack([q, q + line]),
+        0.0,
+        floor,
+        rest,
+    )
+    assert kernel == pytest.approx(h, rel=1e-9, abs=1e-15)
     STEPS.append(h / rest)
     dense = checker.margins(q + np.linspace(0.0, h, 400)[:, None] * line)
     assert dense.min() >= floor - 1e-9
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**32 - 1), robot_name=st.sampled_from(["a465", "ur5"]))
+def test_an_interval_proven_from_both_ends_keeps_the_margin(seed: int, robot_name: str) -> None:
+    robot, rng, checker, q, line, second, frames, geometry = _setup(seed, robot_name)
+    margin = float(geometry[0])
+    h = float(rng.choice([0.02, 0.1, 0.4]))
+    qb = q + h * line
+    geo_b = ReferenceBounds(robot, checker.camera, checker.points_in_base).margin_geometry(
+        qb[None]
+    )[0]
+    low = min(margin, float(geo_b[0]))
+    if not low > 0.0:
+        return
+    floor = float(rng.uniform(-20.0, low))
+    ends = (frames, second.frames(qb))
+    if second.interval(ends, (geometry, geo_b), line, floor, h):
+        INTERVALS.append(h)
+        dense = checker.margins(q + np.linspace(0.0, h, 400)[:, None] * line)
+        assert dense.min() >= floor - 1e-9
 
 
 _SLIDER = """<?xml version="1.0"?>
@@ -163,3 +197,4 @@ def test_report_the_largest_ratio() -> None:
         print(f"\nlargest measured |p''| / bound: {max(RATIOS):.3f} over {len(RATIOS)} steps")
     if STEPS:
         print(f"steps: median {np.median(STEPS):.3f} of the rest ({len(STEPS)} steps)")
+    print(f"intervals proven from both ends: {len(INTERVALS)}")

@@ -1772,32 +1772,54 @@ def _line_coefficients(g, waypoints, j, coupling, types, work):
 
 
 @njit(cache=CACHE, inline="always")
-def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work):
-    """Per vertex (P, 18) into ``work[5]``: the second-order bound from a point on a line.
+def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay, joints):
+    """Per vertex (P, 15) into ``tay`` and per joint (n, 6) into ``joints``: the bound's terms.
 
-    On segment ``j`` of a straight line (all joints revolute) a base-fixed vertex ``P`` is,
-    in the camera frame, ``p(h) = R(h)^T (P - c(h))`` at the fraction ``h`` from the point
-    (``frames``: :func:`_store_frames`, ``g``: its :func:`margin_geometry` row). With
-    ``Δ = q1 - q0``, ``p'(0) = -R^T sum_j Δ_j z_j x (P - o_j)`` exactly and
-    ``|p''| <= sum_b |Δ_b| (|Δ_b| + 2 sum_{a>b} |Δ_a|) r_b(h)`` with ``r_b(h) <= r_b +
-    h (s_b + |P - o_b| A_b) + h^2 s_b A_b / 2`` the distance to axis ``b`` (``s``, ``A`` of
-    :func:`_travel`, per unit of ``h``; ``work[0..2]`` hold them for this segment). Every
-    border condition "margin ``>= floor``" is ``l . p >= 0`` for a fixed ``l`` (while ``Z >
-    0``): ``l = (f_x, 0, c_x - m - floor)`` for ``u - m >= floor``, likewise the other three,
-    and ``Z - near > 0`` for the near plane. Hence over ``[0, h]`` each is at least
-    ``alpha + beta h - gamma h^2 B(h)`` (concave in the step, so checked at ``h``), stored
-    per vertex as ``(alpha, beta, gamma)`` for the four borders and the near plane
-    (``gamma = |l| / 2``) and ``B``'s coefficients ``(e0, e1, e2)``:
-    ``B(h) = e0 + h (e1 + h e2)``; :func:`_taylor_step` solves them for the step.
+    The second-order bound from a point on segment ``j`` of a straight line (all joints
+    revolute): a base-fixed vertex ``P`` is, in the camera frame, ``p(h) = R(h)^T (P -
+    c(h))`` at the fraction ``h`` from the point (``frames``: :func:`_store_frames`, ``g``:
+    its :func:`margin_geometry` row). With ``Δ = q1 - q0``, ``p'(0) = -R^T sum_j Δ_j z_j x
+    (P - o_j)`` exactly and ``p'' = R^T sum_b V_b x (Δ_b z_b x (P - o_b))`` with ``V_b =
+    Δ_b z_b + 2 sum_{a>b} Δ_a z_a``, so ``|p''| <= sum_b |Δ_b| |V_b| r_b`` (:func:`_curvature`:
+    ``|V_b|`` is at most its value here plus ``h U_b``, ``U_b = |Δ_b| A_b + 2 sum_{a>b}
+    |Δ_a| A_a``, and at most ``W_b = |Δ_b| + 2 sum_{a>b} |Δ_a|``; ``r_b`` the distance to
+    axis ``b`` grows as in :func:`margin_lower`; ``s``, ``A`` of :func:`_travel`, per unit
+    of ``h``, ``work[0..2]`` hold them for this segment). ``joints`` rows: ``(|Δ_b|, W_b,
+    |V_b|, U_b, s_b, A_b)``. Every border condition "margin ``>= floor``" is ``l . p >= 0``
+    for a fixed ``l`` (while ``Z > 0``): ``l = (f_x, 0, c_x - m - floor)`` for ``u - m >=
+    floor``, likewise the other three, and ``Z - near > 0`` for the near plane. Hence over
+    ``[0, h]`` each is at least ``alpha + beta h - gamma h^2 B(h)`` (concave in the step, so
+    checked at ``h``), stored per vertex as ``(alpha, beta, gamma)`` for the four borders
+    and the near plane (``gamma = |l| / 2``); :func:`_taylor_step` solves them for the step.
     """
-    delta, shift, turn, weight, _, tay = work[0], work[1], work[2], work[6], work[4], work[5]
+    delta, shift, turn = work[0], work[1], work[2]
     n = delta.shape[0]
     P = tay.shape[0]
     fx, fy, cx, cy, width, height, margin, near = cam
-    acc = 0.0
+    acc = 0.0  # sum_{a>b} |Δ_a|
+    grow = 0.0  # sum_{a>b} |Δ_a| A_a
+    sx = 0.0  # sum_{a>b} Δ_a z_a
+    sy = 0.0
+    sz = 0.0
     for b in range(n - 1, -1, -1):
-        weight[b] = delta[b] * (delta[b] + 2.0 * acc)
+        db = waypoints[j + 1, b] - waypoints[j, b]
+        zx = frames[12 + 3 * b]
+        zy = frames[13 + 3 * b]
+        zz = frames[14 + 3 * b]
+        vx = db * zx + 2.0 * sx
+        vy = db * zy + 2.0 * sy
+        vz = db * zz + 2.0 * sz
+        joints[b, 0] = delta[b]
+        joints[b, 1] = delta[b] + 2.0 * acc  # |V_b| <= this anywhere
+        joints[b, 2] = math.sqrt(vx * vx + vy * vy + vz * vz)  # |V_b| here
+        joints[b, 3] = delta[b] * turn[b] + 2.0 * grow  # ... grows at most this fast
+        joints[b, 4] = shift[b]
+        joints[b, 5] = turn[b]
         acc += delta[b]
+        grow += delta[b] * turn[b]
+        sx += db * zx
+        sy += db * zy
+        sz += db * zz
     kl = cx - margin - floor
     kr = width - margin - floor - cx
     kt = cy - margin - floor
@@ -1830,14 +1852,6 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work):
         X1 = -(frames[0] * wx + frames[3] * wy + frames[6] * wz)
         Y1 = -(frames[1] * wx + frames[4] * wy + frames[7] * wz)
         Z1 = -(frames[2] * wx + frames[5] * wy + frames[8] * wz)
-        base = 1 + 5 * P + v * n
-        e0 = 0.0
-        e1 = 0.0
-        e2 = 0.0
-        for b in range(n):
-            e0 += weight[b] * g[base + P * n + b]
-            e1 += weight[b] * (shift[b] + g[base + b] * turn[b])
-            e2 += weight[b] * (0.5 * shift[b] * turn[b])
         tay[v, 0] = fx * X + kl * Z
         tay[v, 1] = fx * X1 + kl * Z1
         tay[v, 2] = gl
@@ -1853,15 +1867,12 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work):
         tay[v, 12] = Z - near
         tay[v, 13] = Z1
         tay[v, 14] = 0.5
-        tay[v, 15] = e0
-        tay[v, 16] = e1
-        tay[v, 17] = e2
 
 
 #: The second-order step is taken this much short of the bound's root (rounding).
 TAYLOR_SAFETY = 0.999
 #: Rounds of the second-order step: each bounds the curvature over twice the last step.
-TAYLOR_ROUNDS = 3
+TAYLOR_ROUNDS = 1
 
 
 @njit(cache=CACHE, inline="always")
@@ -1876,7 +1887,27 @@ def _taylor_root(alpha, beta, c):
 
 
 @njit(cache=CACHE, inline="always")
-def _taylor_bounded_step(tay, H):
+def _curvature(g, joints, v, H):
+    """Vertex ``v``'s bound on ``|p''|`` [m] over a step ``[0, H]`` from the point of ``g``.
+
+    ``sum_b |Δ_b| min(W_b, |V_b| + H U_b) r_b(H)``: ``joints`` (n, 6) of
+    :func:`_taylor_coefficients`, ``r_b(H) = r_b + H (s_b + |P - o_b| A_b) + H^2 s_b A_b / 2``
+    from the point's :func:`margin_geometry` row ``g``.
+    """
+    n = joints.shape[0]
+    P = (g.shape[0] - 1) // (5 + 2 * n)
+    base = 1 + 5 * P + v * n
+    out = 0.0
+    for b in range(n):
+        s = joints[b, 4]
+        A = joints[b, 5]
+        r = g[base + P * n + b] + H * (s + g[base + b] * A + H * (0.5 * s * A))
+        out += joints[b, 0] * min(joints[b, 1], joints[b, 2] + H * joints[b, 3]) * r
+    return out
+
+
+@njit(cache=CACHE, inline="always")
+def _taylor_bounded_step(tay, g, joints, H):
     """The longest step ``<= H`` with every bound of :func:`_taylor_coefficients` ``>= 0``.
 
     The curvature is bounded over ``[0, H]`` (``B(H)``), so each bound is a concave
@@ -1885,7 +1916,7 @@ def _taylor_bounded_step(tay, H):
     P = tay.shape[0]
     h = H
     for v in range(P):
-        B = tay[v, 15] + H * (tay[v, 16] + H * tay[v, 17])
+        B = _curvature(g, joints, v, H)
         for k in range(5):
             alpha = tay[v, 3 * k]
             beta = tay[v, 3 * k + 1]
@@ -1900,23 +1931,77 @@ def _taylor_bounded_step(tay, H):
 
 
 @njit(cache=CACHE, inline="always")
-def _taylor_step(tay, rest):
+def _taylor_step(tay, g, joints, rest):
     """The second-order step from a point on a line, at most ``rest`` (fraction of the line).
 
     First with the curvature bounded over ``rest``, then :data:`TAYLOR_ROUNDS` times over
     twice the step so far (a step found with the bound over ``H >= step`` holds: the
     curvature bound only grows with ``H``); the longest is kept.
     """
-    h = _taylor_bounded_step(tay, rest)
+    h = _taylor_bounded_step(tay, g, joints, rest)
     for _ in range(TAYLOR_ROUNDS):
         top = min(2.0 * h, rest)
         if top <= h:
             break
-        g = _taylor_bounded_step(tay, top)
-        if g <= h:
+        longer = _taylor_bounded_step(tay, g, joints, top)
+        if longer <= h:
             break
-        h = g
+        h = longer
     return h
+
+
+@njit(cache=CACHE, inline="always")
+def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, waypoints, coupling, work):
+    """The second-order bound from both ends proves the margin ``>= floor`` on ``[a, b]``.
+
+    Interval ``[a, b]`` (path points of line ``j``, ``h`` apart) is covered when, for every
+    vertex and condition of :func:`_taylor_coefficients`, the stretch proven from ``a``
+    forward and the one proven from ``b`` backward (the rate at ``b`` reversed) overlap:
+    ``root_a + root_b >= h``. The curvature bound is the smaller of the two ends' over the
+    whole interval (each bounds it there).
+    """
+    frames_at = pts.shape[1] - 12 - 6 * n
+    ta, ja, tb, jb = work[5], work[6], work[7], work[8]
+    ga = pts[a, 2 + n : frames_at]
+    gb = pts[b, 2 + n : frames_at]
+    _travel(waypoints[j], waypoints[j + 1], coupling, work[0], work[1], work[2])
+    _taylor_coefficients(pts[a, frames_at:], ga, points, cam, waypoints, j, floor, work, ta, ja)
+    _taylor_coefficients(pts[b, frames_at:], gb, points, cam, waypoints, j, floor, work, tb, jb)
+    for v in range(ta.shape[0]):
+        B = min(_curvature(ga, ja, v, h), _curvature(gb, jb, v, h))
+        for k in range(5):
+            c = ta[v, 3 * k + 2] * B
+            ra = _taylor_root(ta[v, 3 * k], ta[v, 3 * k + 1], c)
+            rb = _taylor_root(tb[v, 3 * k], -tb[v, 3 * k + 1], c)
+            if not (TAYLOR_SAFETY * (ra + rb) >= h):
+                return False
+    return True
+
+
+@njit(cache=CACHE)
+def second_order_step(chain, points, cam, coupling, waypoints, x, floor, rest):
+    """The second-order step (:func:`_taylor_step`) from the fraction ``x`` of the line.
+
+    The line is ``waypoints`` (2, n); the step is at most ``rest`` and keeps every margin
+    ``>= floor`` [px]. What :func:`advance_margin` takes from a checked point there (its
+    test hook: ``visway.vision.margin_bound.SecondOrderBound.step`` is the twin).
+    """
+    n = waypoints.shape[1]
+    P = points.shape[0]
+    G = 1 + 5 * P + 2 * P * n
+    q = np.empty(n)
+    for i in range(n):
+        q[i] = waypoints[0, i] + x * (waypoints[1, i] - waypoints[0, i])
+    geo_work = _geometry_buffers(n)
+    row = np.empty(G + 12 + 6 * n)
+    _geometry_row(chain, q, points, cam, geo_work, row[:G])
+    _store_frames(geo_work, row[G:])
+    work = (np.empty(n), np.empty(n), np.empty(n))
+    tay = np.empty((P, 15))
+    joints = np.empty((n, 6))
+    _travel(waypoints[0], waypoints[1], coupling, work[0], work[1], work[2])
+    _taylor_coefficients(row[G:], row[:G], points, cam, waypoints, 0, floor, work, tay, joints)
+    return _taylor_step(tay, row[:G], joints, rest)
 
 
 @njit(cache=CACHE, inline="always")
@@ -1963,8 +2048,11 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
         g = pts[a, 2 + n : frames_at]
         if work[5].shape[0] > 0:  # a revolute chain: the second-order step, in closed form
             _travel(waypoints[j], waypoints[j + 1], path[4], work[0], work[1], work[2])
-            _taylor_coefficients(pts[a, frames_at:], g, points, cam, waypoints, j, floor, work)
-            h = _taylor_step(work[5], rest)
+            tay, joints = work[5], work[6]
+            _taylor_coefficients(
+                pts[a, frames_at:], g, points, cam, waypoints, j, floor, work, tay, joints
+            )
+            h = _taylor_step(tay, g, joints, rest)
             if h >= rest:
                 return xe, True
             if not (h > PATH_SHORTEST):
@@ -2102,9 +2190,12 @@ def advance_margin(
         np.empty(n),
         np.empty(n),
         np.empty((P, 3)),
-        np.empty((P if revolute else 0, 18)),  # the second-order bound: revolute chains
-        np.empty(n),
+        np.empty((P if revolute else 0, 15)),  # the second-order bound: revolute chains
+        np.empty((n, 6)),
+        np.empty((P if revolute else 0, 15)),  # ... from the other end of an interval
+        np.empty((n, 6)),
     )
+    second = revolute and move_start.shape[0] == 0
     path = (waypoints, move_start, move_end, types, coupling, near)
     checked = np.inf
     worst_point = 0
@@ -2145,6 +2236,29 @@ def advance_margin(
             ):
                 out = _reserve(out, no, 1)
                 out[no] = jobs[w]
+                no += 1
+                continue
+            if (
+                phase == 1
+                and second
+                and _taylor_interval(
+                    pts,
+                    int(jobs[w, 0]),
+                    int(jobs[w, 1]),
+                    int(jobs[w, 2]),
+                    jobs[w, 4] - jobs[w, 3],
+                    checked - tolerance,
+                    n,
+                    points,
+                    cam,
+                    waypoints,
+                    coupling,
+                    work,
+                )
+            ):  # proven from both ends without a new point
+                out = _reserve(out, no, 1)
+                out[no] = jobs[w]
+                out[no, 5] = checked - tolerance
                 no += 1
                 continue
             a = int(jobs[w, 0])

@@ -167,6 +167,18 @@ def ik_dls_runs(
 def ik_distinct_rows(q: FloatArray, revolute: BoolArray, tol: float) -> IntArray:
     """Indices of the rows of ``q`` (S, n) unlike every earlier kept row."""
 
+def second_order_step(
+    chain: Chain | ChainTuple,
+    points: FloatArray,
+    cam: Intrinsics | IntrinsicsTuple,
+    coupling: FloatArray,
+    waypoints: FloatArray,
+    x: float,
+    floor: float,
+    rest: float,
+) -> float:
+    """The second-order step from the fraction ``x`` of the line ``waypoints`` (2, n)."""
+
 def joint_frames(chain: Chain | ChainTuple, q: FloatArray) -> FloatArray:
     """Per sample (K, 12 + 6n): camera rotation, position; joint axes, origins (base)."""
 

@@ -297,6 +297,14 @@ def reference_advance(
                 continue
             a, end, seg = int(job[0]), int(job[1]), int(job[2])
             xa, xe = job[3], job[4]
+            if phase == 1 and walk.second is not None:
+                ends = (walk.frames[a], walk.frames[end])
+                line = wp[seg + 1] - wp[seg]
+                if walk.second.interval(
+                    ends, (walk.geo[a], walk.geo[end]), line, walk.checked - tol, xe - xa
+                ):  # proven from both ends without a new point
+                    rows.append([*job[:5], walk.checked - tol, job[6]])
+                    continue
             step = xe - xa
             first = len(rows)
             while True:

@@ -274,27 +274,98 @@ class SecondOrderBound:
         p1: FloatArray = -(w.sum(axis=1) @ rot)
         return p0, p1
 
-    def curvature(self, geometry: FloatArray, line: FloatArray, h: float) -> FloatArray:
+    def curvature(
+        self,
+        frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        geometry: FloatArray,
+        line: FloatArray,
+        h: float,
+    ) -> FloatArray:
         """Per vertex (P,): a bound on ``|p''|`` [m] over the step ``[0, h]`` of the line.
 
+        ``sum_b |Δ_b| min(W_b, |V_b| + h U_b) r_b(h)`` (the kernel's ``_curvature``): ``V_b
+        = Δ_b z_b + 2 sum_{a>b} Δ_a z_a`` at the point, ``W_b = |Δ_b| + 2 sum_{a>b} |Δ_a|``,
+        ``U_b = |Δ_b| A_b + 2 sum_{a>b} |Δ_a| A_a`` and ``r_b(h) = r_b + h (s_b + |P - o_b|
+        A_b) + h^2 s_b A_b / 2``.
+
         Args:
+            frames: :meth:`frames` at the point.
             geometry: The point's row of :meth:`ReferenceBounds.margin_geometry`.
             line: (n,) ``Δ = q1 - q0`` [rad] of the line.
             h: The step [fraction of the line].
         """
         P, n = self.points_in_base.shape[0], line.shape[0]
+        axes = frames[2]
         delta = np.abs(line)
         shift = delta @ self._coupling  # s_j = sum_{i<j} |Δ_i| C_ij
         turn = delta @ np.triu(np.ones((n, n)), 1)  # A_j = sum_{i<j} |Δ_i|
-        later = np.concatenate([np.cumsum(delta[::-1])[::-1][1:], [0.0]])
-        weight = delta * (delta + 2.0 * later)
+        after = np.triu(np.ones((n, n)), 1)  # after[b, a] = 1 for a > b
+        widest = delta + 2.0 * (after @ delta)
+        here = np.linalg.norm(line[:, None] * axes + 2.0 * (after @ (line[:, None] * axes)), axis=1)
+        grows = delta * turn + 2.0 * (after @ (delta * turn))
+        weight = delta * np.minimum(widest, here + h * grows)
         dist = geometry[1 + 5 * P : 1 + 5 * P + P * n].reshape(P, n)
         radius = geometry[1 + 5 * P + P * n :].reshape(P, n)
-        e0 = radius @ weight
-        e1 = (shift + dist * turn) @ weight
-        e2 = float((0.5 * shift * turn) @ weight)
-        out: FloatArray = e0 + h * (e1 + h * e2)
+        out: FloatArray = (radius + h * (shift + dist * turn + h * (0.5 * shift * turn))) @ weight
         return out
+
+    def _conditions(
+        self,
+        frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        line: FloatArray,
+        floor: float,
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per vertex and condition (P, 5): ``alpha``, ``beta`` and ``gamma`` (``|l| / 2``)."""
+        p0, p1 = self.velocity(frames, line)
+        cam = self.camera
+        m = cam.margin_px
+        ell = np.array(
+            [
+                (cam.fx, 0.0, cam.cx - m - floor),
+                (-cam.fx, 0.0, cam.width - m - floor - cam.cx),
+                (0.0, cam.fy, cam.cy - m - floor),
+                (0.0, -cam.fy, cam.height - m - floor - cam.cy),
+            ]
+        )
+        alpha = np.concatenate([p0 @ ell.T, p0[:, 2:] - cam.near_m], axis=1)  # (P, 5)
+        beta = np.concatenate([p1 @ ell.T, p1[:, 2:]], axis=1)
+        gamma = np.concatenate([0.5 * np.linalg.norm(ell, axis=1), [0.5]])
+        return alpha, beta, np.broadcast_to(gamma, alpha.shape)
+
+    def interval(
+        self,
+        ends: tuple[
+            tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+            tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+        ],
+        geometry: tuple[FloatArray, FloatArray],
+        line: FloatArray,
+        floor: float,
+        h: float,
+    ) -> bool:
+        """Both ends' bounds prove every margin ``>= floor`` between two points ``h`` apart.
+
+        The twin of ``_kernels._taylor_interval``: for every vertex and condition, the
+        stretch proven forward from the first point and the one proven backward from the
+        second (its rate reversed) overlap, with the smaller of the two ends' curvature
+        bounds over the interval.
+
+        Args:
+            ends: :meth:`frames` at the two points, in path order.
+            geometry: Their rows of :meth:`ReferenceBounds.margin_geometry`.
+            line: (n,) ``Δ = q1 - q0`` [rad] of the line.
+            floor: The margin to prove [px].
+            h: The points' distance [fraction of the line].
+        """
+        alpha_a, beta_a, gamma = self._conditions(ends[0], line, floor)
+        alpha_b, beta_b, _ = self._conditions(ends[1], line, floor)
+        bound = np.minimum(
+            self.curvature(ends[0], geometry[0], line, h),
+            self.curvature(ends[1], geometry[1], line, h),
+        )
+        c = gamma * bound[:, None]
+        reach = _roots(alpha_a, beta_a, c) + _roots(alpha_b, -beta_b, c)
+        return bool(np.all(TAYLOR_SAFETY * reach >= h))
 
     def step(
         self,
@@ -318,23 +389,10 @@ class SecondOrderBound:
             floor: The margin to prove [px].
             rest: The longest step wanted [fraction of the line].
         """
-        p0, p1 = self.velocity(frames, line)
-        cam = self.camera
-        m = cam.margin_px
-        ell = np.array(
-            [
-                (cam.fx, 0.0, cam.cx - m - floor),
-                (-cam.fx, 0.0, cam.width - m - floor - cam.cx),
-                (0.0, cam.fy, cam.cy - m - floor),
-                (0.0, -cam.fy, cam.height - m - floor - cam.cy),
-            ]
-        )
-        alpha = np.concatenate([p0 @ ell.T, p0[:, 2:] - cam.near_m], axis=1)  # (P, 5)
-        beta = np.concatenate([p1 @ ell.T, p1[:, 2:]], axis=1)
-        gamma = np.concatenate([0.5 * np.linalg.norm(ell, axis=1), [0.5]])
+        alpha, beta, gamma = self._conditions(frames, line, floor)
 
         def bounded(top: float) -> float:
-            c = gamma[None, :] * self.curvature(geometry, line, top)[:, None]
+            c = gamma * self.curvature(frames, geometry, line, top)[:, None]
             return float(min(top, TAYLOR_SAFETY * float(_roots(alpha, beta, c).min())))
 
         h = bounded(rest)
