@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from benchmarks.common import ROOT, tag
 from visway.io.scenario import load_scenario
 from visway.planning.edges import EdgeChecker
+from visway.planning.options import PlannerOptions
 from visway.planning.planner import plan
 from visway.planning.selection import evaluate_candidates
 from visway.trajectory import CartesianLinearInterpolator
@@ -51,7 +54,9 @@ def test_edge_check_as_a_candidate(benchmark, exp2):
 )
 def test_whole_plan_of_a_later_strategy(benchmark, name):
     task = load_scenario(SCENARIOS / f"{name}.toml").task
-    result = plan(task)
+    # warm-up with a long budget: on a cold Numba cache the first call compiles the kernels
+    # inside the default 2 s wall-clock budget (the timed rounds use the default options)
+    result = plan(task, replace(PlannerOptions(), time_budget_s=120.0))
     tag(
         benchmark,
         f"whole plan, {name}",
