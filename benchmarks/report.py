@@ -51,13 +51,14 @@ PROFILE_NOTES = {
         "baseline runs the IBVS steps per iteration in NumPy + Pinocchio."
     ),
     "certify": (
-        "Profile: one kernel call per motion; per checked point the geometry of the bound "
-        "(the camera pose, and per vertex and joint the distance to the joint's origin and "
-        "axis: 2 P n square roots, ~1 us) and a few one-sided bound trials to find the "
-        "step. Resolving the minimum to 0.5 px needs about 8x the points of the yes/no "
-        "certificate: the bound is first order, so near the minimum a step covers at most "
-        "the tolerance over the bound's rate. Around the call, ~20-30 us of Python (the "
-        "interpolator's plan, the result, the certificate)."
+        "Profile: one kernel call per motion (about 7 us for a motion with no step); per "
+        "checked point the geometry of the bound (the camera pose, and per vertex and joint "
+        "the distance to the joint's origin and axis: 2 P n square roots, ~0.8 us), its "
+        "frames, and the second-order step in closed form (~1 us). The paper experiments' "
+        "long segments need 11 and 25 points yes/no, 27 and 40 resolved to 0.5 px: near the "
+        "minimum a second-order step covers about sqrt(2 tolerance / curvature bound). "
+        "Around the call, ~10-15 us of Python (the interpolator's plan, the result, the "
+        "certificate)."
     ),
     "cold": (
         "Profile: a fresh process spends its time importing Pinocchio, NumPy, SciPy and "
