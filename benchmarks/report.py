@@ -55,7 +55,7 @@ PROFILE_NOTES = {
         "checked point the geometry of the bound (the camera pose, and per vertex and joint "
         "the distance to the joint's origin and axis: 2 P n square roots, ~0.8 us), its "
         "frames, and the second-order step in closed form (~1 us). The paper experiments' "
-        "long segments need 11 and 25 points yes/no, 27 and 40 resolved to 0.5 px: near the "
+        "long segments need 9 and 19 points yes/no, 19 and 36 resolved to 0.5 px: near the "
         "minimum a second-order step covers about sqrt(2 tolerance / curvature bound). "
         "Around the call, ~10-15 us of Python (the interpolator's plan, the result, the "
         "certificate)."

@@ -1873,6 +1873,8 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
 TAYLOR_SAFETY = 0.999
 #: Rounds of the second-order step: each bounds the curvature over twice the last step.
 TAYLOR_ROUNDS = 1
+#: How many second-order steps ahead the walk tries a point proven from both ends.
+LOOKAHEAD = 2.5
 
 
 @njit(cache=CACHE, inline="always")
@@ -1951,15 +1953,16 @@ def _taylor_step(tay, g, joints, rest):
 
 
 @njit(cache=CACHE, inline="always")
-def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, waypoints, coupling, work):
+def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, path, work):
     """The second-order bound from both ends proves the margin ``>= floor`` on ``[a, b]``.
 
     Interval ``[a, b]`` (path points of line ``j``, ``h`` apart) is covered when, for every
     vertex and condition of :func:`_taylor_coefficients`, the stretch proven from ``a``
     forward and the one proven from ``b`` backward (the rate at ``b`` reversed) overlap:
     ``root_a + root_b >= h``. The curvature bound is the smaller of the two ends' over the
-    whole interval (each bounds it there).
+    whole interval (each bounds it there). ``path`` as :func:`_reaches`.
     """
+    waypoints, coupling = path[0], path[4]
     frames_at = pts.shape[1] - 12 - 6 * n
     ta, ja, tb, jb = work[5], work[6], work[7], work[8]
     ga = pts[a, 2 + n : frames_at]
@@ -2089,6 +2092,48 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
         else:
             hi = mid
     return xa + lo, True
+
+
+@njit(cache=CACHE, inline="always")
+def _look_ahead(pts, where, xs, refine, state, model):
+    """After a second-order step ``xa -> xb``: try a point :data:`LOOKAHEAD` steps on.
+
+    The point (or the segment's end, if nearer) is checked; if the bound from both ends
+    (:func:`_taylor_interval`) proves the interval ``a`` to it, the walk jumps there and
+    saves the points in between. Otherwise the walk goes on from ``xb`` and the point
+    waits ahead. Returns ``(b, xb, proven, ahead, count, checked, worst_point, pts)``
+    (``b = end`` for "add the point at ``xb``"; ``ahead = -1`` for none). ``where`` is
+    ``(a, end, j)``, ``xs`` ``(xa, xb, xe)``, ``refine`` ``(phase, tolerance, proven)``,
+    ``state`` ``(count, checked, worst_point)``, ``model`` ``(chain, points, cam, path,
+    geo_work, work)``.
+    """
+    a, end, j = where
+    xa, xb, xe = xs
+    phase, tolerance, proven = refine
+    count, checked, worst_point = state
+    chain, points, cam, path, geo_work, work = model
+    waypoints, move_start, move_end = path[0], path[1], path[2]
+    n = waypoints.shape[1]
+    xt = xa + LOOKAHEAD * (xb - xa)
+    t = end
+    if xt < xe:
+        pts = _reserve(pts, count, 1)
+        m = _add_point(
+            pts, count, j, xt, chain, points, cam, waypoints, move_start, move_end, geo_work
+        )
+        t = count
+        count += 1
+        if m < checked:
+            checked = m
+            worst_point = t
+    else:
+        xt = xe
+    floor = checked - tolerance if phase == 1 else min(checked - tolerance, 0.0)
+    if checked >= 0.0 and _taylor_interval(
+        pts, a, t, j, xt - xa, floor, n, points, cam, path, work
+    ):
+        return t, xt, floor, -1, count, checked, worst_point, pts
+    return end, xb, proven, (t if t != end else -1), count, checked, worst_point, pts
 
 
 @njit(cache=CACHE, inline="always")
@@ -2251,8 +2296,7 @@ def advance_margin(
                     n,
                     points,
                     cam,
-                    waypoints,
-                    coupling,
+                    path,
                     work,
                 )
             ):  # proven from both ends without a new point
@@ -2268,24 +2312,43 @@ def advance_margin(
             xe = jobs[w, 4]
             step = xe - xa
             first = no
+            ahead = -1  # a checked point beyond the walk, not yet joined to it
             while True:
                 b = end
                 xb = xe
                 proven = -np.inf
+                floor = checked - tolerance if phase == 1 else min(checked - tolerance, 0.0)
                 if not (checked >= 0.0):
                     pass  # a checked point already loses the target: the rest is one interval
+                elif ahead >= 0 and _taylor_interval(
+                    pts, a, ahead, j, pts[ahead, 0] - xa, floor, n, points, cam, path, work
+                ):  # the point ahead joins the walk, proven from both ends
+                    b = ahead
+                    xb = pts[ahead, 0]
+                    proven = floor
+                    ahead = -1
                 elif count >= max_instants:
                     complete = False
                     segment_done[j] = False
                 else:
-                    floor = checked - tolerance if phase == 1 else min(checked - tolerance, 0.0)
                     xb, ok = _advance(
                         pts, a, j, xa, xe, step, floor, n, path, work, frames_at, points, cam
                     )
                     if ok:
                         proven = floor
                     step = xb - xa
-                    if xb < xe:
+                    if ahead >= 0 and xb >= pts[ahead, 0]:
+                        ahead = -1  # the step passed it
+                    if ok and second and ahead < 0 and xb < xe and count < max_instants:
+                        b, xb, proven, ahead, count, checked, worst_point, pts = _look_ahead(
+                            pts,
+                            (a, end, j),
+                            (xa, xb, xe),
+                            (phase, tolerance, proven),
+                            (count, checked, worst_point),
+                            (chain, points, cam, path, geo_work, work),
+                        )
+                    if b == end and xb < xe:
                         pts = _reserve(pts, count, 1)
                         m = _add_point(
                             pts,
@@ -2305,7 +2368,7 @@ def advance_margin(
                         if m < checked:
                             checked = m
                             worst_point = b
-                    else:
+                    elif b == end:
                         xb = xe
                 out = _add_interval(
                     out, no, pts, a, b, j, xa, xb, n, types, coupling, near, work, proven

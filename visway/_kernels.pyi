@@ -74,6 +74,8 @@ PATH_BISECTIONS: Final[int]
 TAYLOR_SAFETY: Final[float]
 #: Rounds of the second-order step (advance_margin).
 TAYLOR_ROUNDS: Final[int]
+#: How many second-order steps ahead the walk tries a point proven from both ends.
+LOOKAHEAD: Final[float]
 
 IBVS_RUNNING: Final[int]
 IBVS_CONVERGED: Final[int]

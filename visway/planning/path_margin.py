@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from visway._kernels import PATH_BISECTIONS, PATH_SHORTEST
+from visway._kernels import LOOKAHEAD, PATH_BISECTIONS, PATH_SHORTEST
 from visway.kinematics.limits import JointLimits
 from visway.planning.motion_types import MarginBounds, MotionCheckOptions, MotionMargin
 from visway.trajectory import Interpolator
@@ -229,6 +229,40 @@ class _Walk:
                 hi = mid
         return xa + lo, True
 
+    def floor(self, phase: int, tol: float) -> float:
+        """The walk's floor [px]: the smallest checked margin less ``tol`` (at most 0 first)."""
+        c = self.checked - tol
+        return c if phase == 1 else min(c, 0.0)
+
+    def joins(self, a: int, t: int, seg: int, floor: float, h: float) -> bool:
+        """The second-order bound from both ends proves ``floor`` between points a and t."""
+        assert self.second is not None
+        line = self.wp[seg + 1] - self.wp[seg]
+        ends = (self.frames[a], self.frames[t])
+        return self.second.interval(ends, (self.geo[a], self.geo[t]), line, floor, h)
+
+    def look_ahead(
+        self,
+        where: tuple[int, int, int],
+        xs: tuple[float, float, float],
+        phase: int,
+        tol: float,
+        proven: float,
+    ) -> tuple[int, float, float, int]:
+        """The twin of ``_kernels._look_ahead``: ``(b, xb, proven, ahead)``."""
+        a, end, seg = where
+        xa, xb, xe = xs
+        xt = xa + LOOKAHEAD * (xb - xa)
+        t = end
+        if xt < xe:
+            t = self.add(seg, xt)
+        else:
+            xt = xe
+        floor = self.floor(phase, tol)
+        if self.checked >= 0.0 and self.joins(a, t, seg, floor, xt - xa):
+            return t, xt, floor, -1
+        return end, xb, proven, (t if t != end else -1)
+
     def add(self, seg: int, x: float) -> int:
         """A new checked point; its index."""
         q = _path_joints(self.wp, self.start, self.end, seg, x)
@@ -307,22 +341,36 @@ def reference_advance(
                     continue
             step = xe - xa
             first = len(rows)
+            ahead = -1  # a checked point beyond the walk, not yet joined to it
             while True:
                 b, xb, proven = end, xe, -np.inf
+                floor = walk.floor(phase, tol)
                 if not (walk.checked >= 0.0):
                     pass  # a checked point already loses the target: the rest is one interval
+                elif ahead >= 0 and walk.joins(a, ahead, seg, floor, walk.x[ahead] - xa):
+                    b, xb, proven, ahead = ahead, walk.x[ahead], floor, -1
                 elif len(walk.geo) >= most:
                     complete = False
                     done[seg] = False
                 else:
-                    c = walk.checked - tol
-                    floor = c if phase == 1 else min(c, 0.0)
                     xb, ok = walk.advance(a, seg, xa, xe, step, floor)
                     proven = floor if ok else -np.inf
                     step = xb - xa
-                    if xb < xe:
+                    if ahead >= 0 and xb >= walk.x[ahead]:
+                        ahead = -1  # the step passed it
+                    if (
+                        ok
+                        and walk.second is not None
+                        and ahead < 0
+                        and xb < xe
+                        and len(walk.geo) < most
+                    ):
+                        b, xb, proven, ahead = walk.look_ahead(
+                            (a, end, seg), (xa, xb, xe), phase, tol, proven
+                        )
+                    if b == end and xb < xe:
                         b = walk.add(seg, xb)
-                    else:
+                    elif b == end:
                         xb = xe
                 rows.append(walk.interval(a, b, seg, xa, xb, proven))
                 if b == end:
