@@ -1453,7 +1453,7 @@ def _store_frames(work, out):
 def joint_frames(chain, q):
     """Per sample (K, 12 + 6n): camera rotation and position, joint axes and origins (base).
 
-    The layout of :func:`_store_frames`: what the second-order bound of
+    The layout of :func:`_store_frames`: what the Taylor bound of
     :func:`advance_margin` starts from.
     """
     K = q.shape[0]
@@ -1773,29 +1773,32 @@ def _line_coefficients(g, waypoints, j, coupling, types, work):
 
 @njit(cache=CACHE, inline="always")
 def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay, joints):
-    """Per vertex (P, 15) into ``tay`` and per joint (n, 6) into ``joints``: the bound's terms.
+    """Per vertex (P, 20) into ``tay`` and per joint (n, 6) into ``joints``: the bound's terms.
 
-    The second-order bound from a point on segment ``j`` of a straight line (all joints
+    The Taylor bound from a point on segment ``j`` of a straight line (all joints
     revolute): a base-fixed vertex ``P`` is, in the camera frame, ``p(h) = R(h)^T (P -
     c(h))`` at the fraction ``h`` from the point (``frames``: :func:`_store_frames`, ``g``:
-    its :func:`margin_geometry` row). With ``Δ = q1 - q0``, ``p'(0) = -R^T sum_j Δ_j z_j x
-    (P - o_j)`` exactly and ``p'' = R^T sum_b V_b x (Δ_b z_b x (P - o_b))`` with ``V_b =
-    Δ_b z_b + 2 sum_{a>b} Δ_a z_a``, so ``|p''| <= sum_b |Δ_b| |V_b| r_b`` (:func:`_curvature`:
+    its :func:`margin_geometry` row). With ``Δ = q1 - q0`` and ``e_b = Δ_b z_b x (P - o_b)``,
+    ``p'(0) = -R^T sum_b e_b`` and ``p''(0) = R^T sum_b V_b x e_b`` exactly, ``V_b = Δ_b z_b
+    + 2 sum_{a>b} Δ_a z_a``; so ``|p''| <= sum_b |Δ_b| |V_b| r_b`` (:func:`_curvature`:
     ``|V_b|`` is at most its value here plus ``h U_b``, ``U_b = |Δ_b| A_b + 2 sum_{a>b}
     |Δ_a| A_a``, and at most ``W_b = |Δ_b| + 2 sum_{a>b} |Δ_a|``; ``r_b`` the distance to
     axis ``b`` grows as in :func:`margin_lower`; ``s``, ``A`` of :func:`_travel`, per unit
-    of ``h``, ``work[0..2]`` hold them for this segment). ``joints`` rows: ``(|Δ_b|, W_b,
-    |V_b|, U_b, s_b, A_b)``. Every border condition "margin ``>= floor``" is ``l . p >= 0``
-    for a fixed ``l`` (while ``Z > 0``): ``l = (f_x, 0, c_x - m - floor)`` for ``u - m >=
-    floor``, likewise the other three, and ``Z - near > 0`` for the near plane. Hence over
-    ``[0, h]`` each is at least ``alpha + beta h - gamma h^2 B(h)`` (concave in the step, so
-    checked at ``h``), stored per vertex as ``(alpha, beta, gamma)`` for the four borders
-    and the near plane (``gamma = |l| / 2``); :func:`_taylor_step` solves them for the step.
+    of ``h``, ``work[0..2]`` hold them for this segment) and :func:`_jerk` bounds ``|p'''|``.
+    ``joints`` rows: ``(|Δ_b|, W_b, |V_b|, U_b, s_b, A_b)``. Every border condition "margin
+    ``>= floor``" is ``l . p >= 0`` for a fixed ``l`` (while ``Z > 0``): ``l = (f_x, 0, c_x -
+    m - floor)`` for ``u - m >= floor``, likewise the other three, and ``Z - near > 0`` for
+    the near plane. Hence over ``[0, h]`` each is at least ``alpha + beta h - gamma h^2
+    B(h)`` (concave in the step) and at least ``alpha + beta h + kappa h^2 - gamma h^3
+    C(h) / 3`` (``B``, ``C`` the bounds on ``|p''|`` and ``|p'''|``), stored per vertex as
+    ``(alpha, beta, gamma, kappa)`` for the four borders and the near plane (``gamma = |l| /
+    2``, ``kappa = l . p''(0) / 2``); :func:`_taylor_step` solves them for the step.
     """
     delta, shift, turn = work[0], work[1], work[2]
     n = delta.shape[0]
     P = tay.shape[0]
     fx, fy, cx, cy, width, height, margin, near = cam
+    vel = work[9]  # V_b (n, 3)
     acc = 0.0  # sum_{a>b} |Δ_a|
     grow = 0.0  # sum_{a>b} |Δ_a| A_a
     sx = 0.0  # sum_{a>b} Δ_a z_a
@@ -1809,6 +1812,9 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
         vx = db * zx + 2.0 * sx
         vy = db * zy + 2.0 * sy
         vz = db * zz + 2.0 * sz
+        vel[b, 0] = vx
+        vel[b, 1] = vy
+        vel[b, 2] = vz
         joints[b, 0] = delta[b]
         joints[b, 1] = delta[b] + 2.0 * acc  # |V_b| <= this anywhere
         joints[b, 2] = math.sqrt(vx * vx + vy * vy + vz * vz)  # |V_b| here
@@ -1838,6 +1844,9 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
         wx = 0.0
         wy = 0.0
         wz = 0.0
+        ax = 0.0  # sum_b V_b x e_b
+        ay = 0.0
+        az = 0.0
         for i in range(n):
             di = waypoints[j + 1, i] - waypoints[j, i]
             zx = frames[12 + 3 * i]
@@ -1846,34 +1855,48 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
             ex = points[v, 0] - frames[12 + 3 * n + 3 * i]
             ey = points[v, 1] - frames[13 + 3 * n + 3 * i]
             ez = points[v, 2] - frames[14 + 3 * n + 3 * i]
-            wx += di * (zy * ez - zz * ey)
-            wy += di * (zz * ex - zx * ez)
-            wz += di * (zx * ey - zy * ex)
+            qx = di * (zy * ez - zz * ey)
+            qy = di * (zz * ex - zx * ez)
+            qz = di * (zx * ey - zy * ex)
+            wx += qx
+            wy += qy
+            wz += qz
+            ax += vel[i, 1] * qz - vel[i, 2] * qy
+            ay += vel[i, 2] * qx - vel[i, 0] * qz
+            az += vel[i, 0] * qy - vel[i, 1] * qx
         X1 = -(frames[0] * wx + frames[3] * wy + frames[6] * wz)
         Y1 = -(frames[1] * wx + frames[4] * wy + frames[7] * wz)
         Z1 = -(frames[2] * wx + frames[5] * wy + frames[8] * wz)
+        X2 = 0.5 * (frames[0] * ax + frames[3] * ay + frames[6] * az)
+        Y2 = 0.5 * (frames[1] * ax + frames[4] * ay + frames[7] * az)
+        Z2 = 0.5 * (frames[2] * ax + frames[5] * ay + frames[8] * az)
         tay[v, 0] = fx * X + kl * Z
         tay[v, 1] = fx * X1 + kl * Z1
         tay[v, 2] = gl
-        tay[v, 3] = kr * Z - fx * X
-        tay[v, 4] = kr * Z1 - fx * X1
-        tay[v, 5] = gr
-        tay[v, 6] = fy * Y + kt * Z
-        tay[v, 7] = fy * Y1 + kt * Z1
-        tay[v, 8] = gt
-        tay[v, 9] = kb * Z - fy * Y
-        tay[v, 10] = kb * Z1 - fy * Y1
-        tay[v, 11] = gb
-        tay[v, 12] = Z - near
-        tay[v, 13] = Z1
-        tay[v, 14] = 0.5
+        tay[v, 3] = fx * X2 + kl * Z2
+        tay[v, 4] = kr * Z - fx * X
+        tay[v, 5] = kr * Z1 - fx * X1
+        tay[v, 6] = gr
+        tay[v, 7] = kr * Z2 - fx * X2
+        tay[v, 8] = fy * Y + kt * Z
+        tay[v, 9] = fy * Y1 + kt * Z1
+        tay[v, 10] = gt
+        tay[v, 11] = fy * Y2 + kt * Z2
+        tay[v, 12] = kb * Z - fy * Y
+        tay[v, 13] = kb * Z1 - fy * Y1
+        tay[v, 14] = gb
+        tay[v, 15] = kb * Z2 - fy * Y2
+        tay[v, 16] = Z - near
+        tay[v, 17] = Z1
+        tay[v, 18] = 0.5
+        tay[v, 19] = Z2
 
 
-#: The second-order step is taken this much short of the bound's root (rounding).
+#: The Taylor step is taken this much short of the bound's root (rounding).
 TAYLOR_SAFETY = 0.999
-#: Rounds of the second-order step: each bounds the curvature over twice the last step.
+#: Rounds of the Taylor step: each bounds the curvature and jerk over twice the last step.
 TAYLOR_ROUNDS = 1
-#: How many second-order steps ahead the walk tries a point proven from both ends.
+#: How many Taylor steps ahead the walk tries a point proven from both ends.
 LOOKAHEAD = 2.5
 
 
@@ -1912,29 +1935,112 @@ def _curvature(g, joints, v, H):
 def _taylor_bounded_step(tay, g, joints, H):
     """The longest step ``<= H`` with every bound of :func:`_taylor_coefficients` ``>= 0``.
 
-    The curvature is bounded over ``[0, H]`` (``B(H)``), so each bound is a concave
-    quadratic in the step and its positive root is where it ends.
+    The curvature is bounded over ``[0, H]`` (``B(H)``), so each second-order bound is a
+    concave quadratic in the step and its positive root is where it ends; where that root
+    falls short of the step so far, the third-order bound (the cubic of :func:`_cubic_reach`
+    with ``C(H)`` of :func:`_jerk`) may prove further, and each condition keeps the longer
+    of the two stretches (both are proofs).
     """
     P = tay.shape[0]
     h = H
     for v in range(P):
         B = _curvature(g, joints, v, H)
+        C = -1.0  # the jerk bound, when first needed
         for k in range(5):
-            alpha = tay[v, 3 * k]
-            beta = tay[v, 3 * k + 1]
-            c = tay[v, 3 * k + 2] * B
+            alpha = tay[v, 4 * k]
+            beta = tay[v, 4 * k + 1]
+            gamma = tay[v, 4 * k + 2]
+            c = gamma * B
             x = h / TAYLOR_SAFETY
             if alpha + x * (beta - c * x) >= 0.0:
                 continue  # the root lies beyond the step so far: no square root needed
-            r = TAYLOR_SAFETY * _taylor_root(alpha, beta, c)
+            r = _taylor_root(alpha, beta, c)
+            if C < 0.0:
+                C = _jerk(g, joints, v, H, B)
+            r = max(r, _cubic_reach(alpha, beta, tay[v, 4 * k + 3], gamma * C / 3.0, x))
+            r *= TAYLOR_SAFETY
             if r < h:
                 h = r
     return h
 
 
+#: Bisections of the third-order bound's first root (the bracket shrinks to 2^-44 of the step).
+CUBIC_BISECTIONS = 44
+
+
+@njit(cache=CACHE, inline="always")
+def _jerk(g, joints, v, H, B):
+    """Vertex ``v``'s bound on ``|p'''|`` [m] over a step ``[0, H]`` from the point of ``g``.
+
+    ``p''' = R^T (X' - omega x X)`` with ``X = sum_b V_b x e_b`` (``|X| <= B``, the
+    :func:`_curvature` bound over the step) and ``omega = sum_b Δ_b z_b``, so ``|p'''| <=
+    sum_b |Δ_b| (U_b r_b(H) + min(W_b, |V_b| + H U_b) (A_b |P - o_b|(H) + s_b)) + B sum_b
+    |Δ_b|``: ``|V_b'| <= U_b``, ``|e_b'| <= |Δ_b| (A_b |P - o_b| + s_b)``, ``|P - o_b|(H) =
+    |P - o_b| + H s_b``; ``joints`` of :func:`_taylor_coefficients`.
+    """
+    n = joints.shape[0]
+    P = (g.shape[0] - 1) // (5 + 2 * n)
+    base = 1 + 5 * P + v * n
+    out = 0.0
+    omega = 0.0
+    for b in range(n):
+        s = joints[b, 4]
+        A = joints[b, 5]
+        d = g[base + b]
+        r = g[base + P * n + b] + H * (s + d * A + H * (0.5 * s * A))
+        V = min(joints[b, 1], joints[b, 2] + H * joints[b, 3])
+        out += joints[b, 0] * (joints[b, 3] * r + V * (A * (d + H * s) + s))
+        omega += joints[b, 0]
+    return out + omega * B
+
+
+@njit(cache=CACHE, inline="always")
+def _cubic_reach(alpha, beta, kappa, c, H):
+    """The longest ``s <= H`` with ``f(h) = alpha + beta h + kappa h^2 - c h^3 >= 0`` on ``[0, s]``.
+
+    0 when ``alpha <= 0`` or ``c <= 0`` (no third-order bound). ``f'`` is a downward
+    parabola: ``f`` falls to its local minimum at ``h_-``, rises to its local maximum at
+    ``h_+`` and falls after, so the first root (if any before ``H``) lies in a bracket on
+    which ``f`` falls monotonically; :data:`CUBIC_BISECTIONS` bisections keep its lower
+    end, where ``f >= 0``.
+    """
+    if not (alpha > 0.0) or not (c > 0.0):
+        return 0.0
+    fH = alpha + H * (beta + H * (kappa - c * H))
+    disc = kappa * kappa + 3.0 * c * beta
+    lo = 0.0
+    hi = H
+    if disc <= 0.0:  # f' <= 0 everywhere: f falls
+        if fH >= 0.0:
+            return H
+    else:
+        sq = math.sqrt(disc)
+        low = (kappa - sq) / (3.0 * c)
+        top = (kappa + sq) / (3.0 * c)
+        if low > 0.0:
+            m = min(low, H)
+            if alpha + m * (beta + m * (kappa - c * m)) < 0.0:
+                hi = m  # the root before the local minimum
+            elif fH >= 0.0:
+                return H
+            else:
+                lo = top  # past the local maximum, on the falling branch
+        else:
+            if fH >= 0.0:
+                return H
+            lo = max(top, 0.0)
+    for _ in range(CUBIC_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        if alpha + mid * (beta + mid * (kappa - c * mid)) >= 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 @njit(cache=CACHE, inline="always")
 def _taylor_step(tay, g, joints, rest):
-    """The second-order step from a point on a line, at most ``rest`` (fraction of the line).
+    """The Taylor step from a point on a line, at most ``rest`` (fraction of the line).
 
     First with the curvature bounded over ``rest``, then :data:`TAYLOR_ROUNDS` times over
     twice the step so far (a step found with the bound over ``H >= step`` holds: the
@@ -1954,13 +2060,14 @@ def _taylor_step(tay, g, joints, rest):
 
 @njit(cache=CACHE, inline="always")
 def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, path, work):
-    """The second-order bound from both ends proves the margin ``>= floor`` on ``[a, b]``.
+    """The Taylor bound from both ends proves the margin ``>= floor`` on ``[a, b]``.
 
     Interval ``[a, b]`` (path points of line ``j``, ``h`` apart) is covered when, for every
     vertex and condition of :func:`_taylor_coefficients`, the stretch proven from ``a``
     forward and the one proven from ``b`` backward (the rate at ``b`` reversed) overlap:
-    ``root_a + root_b >= h``. The curvature bound is the smaller of the two ends' over the
-    whole interval (each bounds it there). ``path`` as :func:`_reaches`.
+    ``reach_a + reach_b >= h``, each reach the longer of the second- and third-order ones.
+    The curvature and jerk bounds are the smaller of the two ends' over the whole interval
+    (each bounds it there). ``path`` as :func:`_reaches`.
     """
     waypoints, coupling = path[0], path[4]
     frames_at = pts.shape[1] - 12 - 6 * n
@@ -1972,22 +2079,31 @@ def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, path, work):
     _taylor_coefficients(pts[b, frames_at:], gb, points, cam, waypoints, j, floor, work, tb, jb)
     for v in range(ta.shape[0]):
         B = min(_curvature(ga, ja, v, h), _curvature(gb, jb, v, h))
+        C = -1.0
         for k in range(5):
-            c = ta[v, 3 * k + 2] * B
-            ra = _taylor_root(ta[v, 3 * k], ta[v, 3 * k + 1], c)
-            rb = _taylor_root(tb[v, 3 * k], -tb[v, 3 * k + 1], c)
+            gamma = ta[v, 4 * k + 2]
+            c = gamma * B
+            ra = _taylor_root(ta[v, 4 * k], ta[v, 4 * k + 1], c)
+            rb = _taylor_root(tb[v, 4 * k], -tb[v, 4 * k + 1], c)
+            if TAYLOR_SAFETY * (ra + rb) >= h:
+                continue
+            if C < 0.0:
+                C = min(_jerk(ga, ja, v, h, B), _jerk(gb, jb, v, h, B))
+            c3 = gamma * C / 3.0
+            ra = max(ra, _cubic_reach(ta[v, 4 * k], ta[v, 4 * k + 1], ta[v, 4 * k + 3], c3, h))
+            rb = max(rb, _cubic_reach(tb[v, 4 * k], -tb[v, 4 * k + 1], tb[v, 4 * k + 3], c3, h))
             if not (TAYLOR_SAFETY * (ra + rb) >= h):
                 return False
     return True
 
 
 @njit(cache=CACHE)
-def second_order_step(chain, points, cam, coupling, waypoints, x, floor, rest):
-    """The second-order step (:func:`_taylor_step`) from the fraction ``x`` of the line.
+def taylor_step(chain, points, cam, coupling, waypoints, x, floor, rest):
+    """The Taylor step (:func:`_taylor_step`) from the fraction ``x`` of the line.
 
     The line is ``waypoints`` (2, n); the step is at most ``rest`` and keeps every margin
     ``>= floor`` [px]. What :func:`advance_margin` takes from a checked point there (its
-    test hook: ``visway.vision.margin_bound.SecondOrderBound.step`` is the twin).
+    test hook: ``visway.vision.taylor_bound.TaylorBound.step`` is the twin).
     """
     n = waypoints.shape[1]
     P = points.shape[0]
@@ -1999,9 +2115,20 @@ def second_order_step(chain, points, cam, coupling, waypoints, x, floor, rest):
     row = np.empty(G + 12 + 6 * n)
     _geometry_row(chain, q, points, cam, geo_work, row[:G])
     _store_frames(geo_work, row[G:])
-    work = (np.empty(n), np.empty(n), np.empty(n))
-    tay = np.empty((P, 15))
+    tay = np.empty((P, 20))
     joints = np.empty((n, 6))
+    work = (
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        np.empty((P, 3)),
+        tay,
+        joints,
+        np.empty((P, 20)),
+        np.empty((n, 6)),
+        np.empty((n, 3)),
+    )
     _travel(waypoints[0], waypoints[1], coupling, work[0], work[1], work[2])
     _taylor_coefficients(row[G:], row[:G], points, cam, waypoints, 0, floor, work, tay, joints)
     return _taylor_step(tay, row[:G], joints, rest)
@@ -2035,7 +2162,7 @@ def _reaches(pts, a, j, xa, x, floor, n, path, work):
 def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, cam):
     """How far the path can advance from point ``a`` (at ``xa``) with the bound ``>= floor``.
 
-    On a straight line of a revolute chain, the second-order step of :func:`_taylor_step`
+    On a straight line of a revolute chain, the Taylor step of :func:`_taylor_step`
     (closed form). Otherwise the first-order bound is searched: the first trial step is
     ``guess`` (the walk's previous step; the whole rest at first),
     doubled while the bound holds and halved until it holds; then
@@ -2049,7 +2176,7 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
     rest = xe - xa
     if path[1].shape[0] == 0:
         g = pts[a, 2 + n : frames_at]
-        if work[5].shape[0] > 0:  # a revolute chain: the second-order step, in closed form
+        if work[5].shape[0] > 0:  # a revolute chain: the Taylor step
             _travel(waypoints[j], waypoints[j + 1], path[4], work[0], work[1], work[2])
             tay, joints = work[5], work[6]
             _taylor_coefficients(
@@ -2096,7 +2223,7 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
 
 @njit(cache=CACHE, inline="always")
 def _look_ahead(pts, where, xs, refine, state, model):
-    """After a second-order step ``xa -> xb``: try a point :data:`LOOKAHEAD` steps on.
+    """After a Taylor step ``xa -> xb``: try a point :data:`LOOKAHEAD` steps on.
 
     The point (or the segment's end, if nearer) is checked; if the bound from both ends
     (:func:`_taylor_interval`) proves the interval ``a`` to it, the walk jumps there and
@@ -2235,10 +2362,11 @@ def advance_margin(
         np.empty(n),
         np.empty(n),
         np.empty((P, 3)),
-        np.empty((P if revolute else 0, 15)),  # the second-order bound: revolute chains
+        np.empty((P if revolute else 0, 20)),  # the Taylor bound: revolute chains
         np.empty((n, 6)),
-        np.empty((P if revolute else 0, 15)),  # ... from the other end of an interval
+        np.empty((P if revolute else 0, 20)),  # ... from the other end of an interval
         np.empty((n, 6)),
+        np.empty((n, 3)),  # V_b
     )
     second = revolute and move_start.shape[0] == 0
     path = (waypoints, move_start, move_end, types, coupling, near)

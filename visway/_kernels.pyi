@@ -70,12 +70,14 @@ MARGIN_BLOCK: Final[int]
 PATH_SHORTEST: Final[float]
 #: Bisections of one advancement step (advance_margin).
 PATH_BISECTIONS: Final[int]
-#: The second-order step is taken this much short of the bound's root (advance_margin).
+#: The Taylor step is taken this much short of the bound's root (advance_margin).
 TAYLOR_SAFETY: Final[float]
-#: Rounds of the second-order step (advance_margin).
+#: Rounds of the Taylor step (advance_margin).
 TAYLOR_ROUNDS: Final[int]
-#: How many second-order steps ahead the walk tries a point proven from both ends.
+#: How many Taylor steps ahead the walk tries a point proven from both ends.
 LOOKAHEAD: Final[float]
+#: Bisections of the third-order bound's first root.
+CUBIC_BISECTIONS: Final[int]
 
 IBVS_RUNNING: Final[int]
 IBVS_CONVERGED: Final[int]
@@ -169,7 +171,7 @@ def ik_dls_runs(
 def ik_distinct_rows(q: FloatArray, revolute: BoolArray, tol: float) -> IntArray:
     """Indices of the rows of ``q`` (S, n) unlike every earlier kept row."""
 
-def second_order_step(
+def taylor_step(
     chain: Chain | ChainTuple,
     points: FloatArray,
     cam: Intrinsics | IntrinsicsTuple,
@@ -179,7 +181,7 @@ def second_order_step(
     floor: float,
     rest: float,
 ) -> float:
-    """The second-order step from the fraction ``x`` of the line ``waypoints`` (2, n)."""
+    """The Taylor step (second, third order) from the fraction ``x`` of ``waypoints`` (2, n)."""
 
 def joint_frames(chain: Chain | ChainTuple, q: FloatArray) -> FloatArray:
     """Per sample (K, 12 + 6n): camera rotation, position; joint axes, origins (base)."""

@@ -16,7 +16,8 @@ Each segment is walked from its start: from a checked point the path advances as
 the bound from that point stays at or above the floor (the step is found by doubling or
 halving and four bisections, so it is within 6.25 % of the longest such step), and the
 point there is checked. On a straight line of a revolute chain the bound is the first-order
-one or else the second-order one (:class:`~visway.vision.margin_bound.SecondOrderBound`).
+one or else the Taylor one, second and third order
+(:class:`~visway.vision.taylor_bound.TaylorBound`).
 The floor is the smallest checked margin less the tolerance, and at most zero: this first
 pass is the yes/no certificate (``resolve_minimum=False``). To resolve the minimum, every
 interval whose bound then lies below the smallest checked margin less the tolerance is
@@ -49,7 +50,7 @@ from visway.trajectory.joint_sequential import SequentialSegmentPlan
 from visway.trajectory.lspb import LSPBSegmentPlan
 from visway.trajectory.quintic import QuinticSegmentPlan
 from visway.typing import BoolArray, FloatArray, IntArray
-from visway.vision.margin_bound import SecondOrderBound
+from visway.vision.taylor_bound import TaylorBound
 from visway.vision.visibility import PathAdvance, VisibilityChecker
 
 __all__ = ["PATH_INTERPOLATIONS", "path_margin", "reference_advance"]
@@ -107,7 +108,7 @@ def path_margin(
     if out is None:
         second = None
         if not sequential:
-            second = SecondOrderBound.of(bounds.robot, bounds.camera, bounds.points_in_base)
+            second = TaylorBound.of(bounds.robot, bounds.camera, bounds.points_in_base)
         out = reference_advance(bounds, wp, start, end, spans, refine, second)
     seg, local = out.worst_segment, out.worst_parameter
     if isinstance(plan, LINE_PLANS):
@@ -167,7 +168,7 @@ class _Walk:
         start: FloatArray,
         end: FloatArray,
         spans: FloatArray,
-        second: SecondOrderBound | None,
+        second: TaylorBound | None,
     ) -> None:
         self.bounds, self.wp, self.start, self.end = bounds, wp, start, end
         self.second = second
@@ -192,7 +193,7 @@ class _Walk:
     ) -> tuple[float, bool]:
         """The twin of ``_kernels._advance``: how far, and whether the step is proven."""
         rest = xe - xa
-        if self.second is not None:  # a line of a revolute chain: the second-order step
+        if self.second is not None:  # a line of a revolute chain: the Taylor step
             line = self.wp[seg + 1] - self.wp[seg]
             h = self.second.step(self.frames[a], self.geo[a], line, floor, rest)
             if h >= rest:
@@ -235,7 +236,7 @@ class _Walk:
         return c if phase == 1 else min(c, 0.0)
 
     def joins(self, a: int, t: int, seg: int, floor: float, h: float) -> bool:
-        """The second-order bound from both ends proves ``floor`` between points a and t."""
+        """The Taylor bound from both ends proves ``floor`` between points a and t."""
         assert self.second is not None
         line = self.wp[seg + 1] - self.wp[seg]
         ends = (self.frames[a], self.frames[t])
@@ -302,12 +303,12 @@ def reference_advance(
     move_end: FloatArray,
     spans: FloatArray,
     refine: tuple[float, bool, int],
-    second: SecondOrderBound | None = None,
+    second: TaylorBound | None = None,
 ) -> PathAdvance:
     """The plain twin of ``_kernels.advance_margin``: the same walks, on any bound.
 
     Arguments as :meth:`visway.vision.visibility.VisibilityChecker.advance_margin`;
-    ``second``, the second-order bound of straight lines (the kernel's for a revolute
+    ``second``, the Taylor bound of straight lines (the kernel's for a revolute
     chain), is not used on a staircase.
     """
     tol, resolve, most = refine

@@ -32,17 +32,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from visway._kernels import TAYLOR_ROUNDS, TAYLOR_SAFETY
-from visway.errors import InvalidInputError
 from visway.kinematics.robot import Robot
 from visway.typing import BoolArray, FloatArray, IntArray
 from visway.vision.camera import Camera
 from visway.vision.visibility import border_margins
 
-__all__ = ["ReferenceBounds", "SecondOrderBound", "reference_coupling"]
+__all__ = ["ReferenceBounds", "joint_axis", "prismatic_joints", "reference_coupling"]
 
 
-def _prismatic(robot: Robot) -> BoolArray:
+def prismatic_joints(robot: Robot) -> BoolArray:
     """Which arm joints (n,) of the Pinocchio model are prismatic (``JointModelP...``)."""
     model = robot.model
     return np.array([model.joints[i + 1].shortname()[10] == "P" for i in range(robot.dof)])
@@ -56,7 +54,7 @@ def reference_coupling(robot: Robot) -> FloatArray:
     """
     model = robot.model
     n = robot.dof
-    prismatic = _prismatic(robot)
+    prismatic = prismatic_joints(robot)
     offsets = np.array([np.linalg.norm(model.jointPlacements[i + 1].translation) for i in range(n)])
     lim = robot.limits
     travel = np.where(prismatic, np.maximum(np.abs(lim.lower), np.abs(lim.upper)), 0.0)
@@ -69,7 +67,7 @@ def reference_coupling(robot: Robot) -> FloatArray:
     return out
 
 
-def _joint_axis(joint: pin.JointModel) -> FloatArray:
+def joint_axis(joint: pin.JointModel) -> FloatArray:
     """Unit axis (3,) of a revolute or prismatic joint in its own frame."""
     name = joint.shortname()
     if name.endswith("Unaligned"):
@@ -96,7 +94,7 @@ class ReferenceBounds:
         self.robot = robot
         self.camera = camera
         self.points_in_base = np.asarray(points_in_base, dtype=np.float64)
-        self._prismatic = _prismatic(robot)
+        self._prismatic = prismatic_joints(robot)
         self._coupling = reference_coupling(robot)
 
     def margin_geometry(self, q: FloatArray) -> FloatArray:
@@ -118,7 +116,7 @@ class ReferenceBounds:
             cam_pts[k] = (pts - pos) @ rot
             origins = np.array([data.oMi[i + 1].translation for i in range(n)])
             axes = np.array(
-                [data.oMi[i + 1].rotation @ _joint_axis(model.joints[i + 1]) for i in range(n)]
+                [data.oMi[i + 1].rotation @ joint_axis(model.joints[i + 1]) for i in range(n)]
             )
             rel = pts[:, None, :] - origins[None]  # (P, n, 3)
             dist[k] = np.linalg.norm(rel, axis=2)
@@ -199,222 +197,3 @@ class ReferenceBounds:
             low = np.where(z - d > cam.near_m, low, -np.inf)
             out[:, side] = low.min(axis=1) if P else np.inf
         return out
-
-
-class SecondOrderBound:
-    """The second-order bound on a straight joint-space line: plain Pinocchio + NumPy twin.
-
-    The twin of the kernel's ``_taylor_coefficients`` / ``_taylor_holds`` (see
-    ``docs/guarantees.md``, "The second-order bound"). From a point ``q`` on the line
-    ``q0 -> q1`` of a chain of revolute joints, the camera-frame vertex ``p(h)`` (``h`` the
-    fraction of the line travelled from the point) has the exact derivative
-    ``p'(0) = -R^T sum_j Δ_j z_j x (P - o_j)`` (``Δ = q1 - q0``) and
-    ``|p''| <= sum_b |Δ_b| (|Δ_b| + 2 sum_{a>b} |Δ_a|) r_b(h)``, ``r_b(h) <= r_b +
-    h (s_b + |P - o_b| A_b) + h^2 s_b A_b / 2``. Each border condition "margin ``>= floor``"
-    is linear in ``p`` while ``Z > 0`` (``l . p >= 0``), so over ``[0, h]`` it is at least
-    ``l . p(0) + h l . p'(0) - h^2 |l| max|p''| / 2``, and ``Z`` at least ``Z(0) + h Z'(0) -
-    h^2 max|p''| / 2``.
-
-    Args:
-        robot: The robot with its camera mount (all joints revolute).
-        camera: The camera.
-        points_in_base: (P, 3) target vertices in the base frame [m].
-
-    Raises:
-        InvalidInputError: The robot has a prismatic joint.
-    """
-
-    def __init__(self, robot: Robot, camera: Camera, points_in_base: FloatArray) -> None:
-        if _prismatic(robot).any():
-            raise InvalidInputError(
-                "the second-order bound takes revolute joints only",
-                received=[robot.model.joints[i + 1].shortname() for i in range(robot.dof)],
-                expected="revolute joints",
-            )
-        self.robot = robot
-        self.camera = camera
-        self.points_in_base = np.asarray(points_in_base, dtype=np.float64)
-        self._coupling = reference_coupling(robot)
-
-    @classmethod
-    def of(
-        cls, robot: Robot, camera: Camera, points_in_base: FloatArray
-    ) -> SecondOrderBound | None:
-        """The bound for this robot, or None when it has a prismatic joint."""
-        return None if _prismatic(robot).any() else cls(robot, camera, points_in_base)
-
-    def frames(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Camera rotation (3, 3) and position (3,), joint axes (n, 3), origins (n, 3) (base)."""
-        robot = self.robot
-        model = robot.model
-        data = model.createData()
-        n = robot.dof
-        pin.framesForwardKinematics(model, data, np.asarray(q, dtype=np.float64))
-        camera_in_base = data.oMf[model.getFrameId(robot.flange_frame)].homogeneous
-        camera_in_base = camera_in_base @ robot.camera_in_flange
-        origins = np.array([data.oMi[i + 1].translation for i in range(n)])
-        axes = np.array(
-            [data.oMi[i + 1].rotation @ _joint_axis(model.joints[i + 1]) for i in range(n)]
-        )
-        return camera_in_base[:3, :3], camera_in_base[:3, 3], axes, origins
-
-    def velocity(
-        self, frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray], line: FloatArray
-    ) -> tuple[FloatArray, FloatArray]:
-        """The vertices (P, 3) [m] in the camera frame and their exact rate ``p'(0)`` [m].
-
-        Args:
-            frames: :meth:`frames` at the point.
-            line: (n,) ``Δ = q1 - q0`` [rad] of the line (the rate is per unit fraction).
-        """
-        rot, pos, axes, origins = frames
-        pts = self.points_in_base
-        p0: FloatArray = (pts - pos) @ rot  # R^T (P - c)
-        w = np.cross(axes[None], pts[:, None, :] - origins[None]) * line[None, :, None]
-        p1: FloatArray = -(w.sum(axis=1) @ rot)
-        return p0, p1
-
-    def curvature(
-        self,
-        frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-        geometry: FloatArray,
-        line: FloatArray,
-        h: float,
-    ) -> FloatArray:
-        """Per vertex (P,): a bound on ``|p''|`` [m] over the step ``[0, h]`` of the line.
-
-        ``sum_b |Δ_b| min(W_b, |V_b| + h U_b) r_b(h)`` (the kernel's ``_curvature``): ``V_b
-        = Δ_b z_b + 2 sum_{a>b} Δ_a z_a`` at the point, ``W_b = |Δ_b| + 2 sum_{a>b} |Δ_a|``,
-        ``U_b = |Δ_b| A_b + 2 sum_{a>b} |Δ_a| A_a`` and ``r_b(h) = r_b + h (s_b + |P - o_b|
-        A_b) + h^2 s_b A_b / 2``.
-
-        Args:
-            frames: :meth:`frames` at the point.
-            geometry: The point's row of :meth:`ReferenceBounds.margin_geometry`.
-            line: (n,) ``Δ = q1 - q0`` [rad] of the line.
-            h: The step [fraction of the line].
-        """
-        P, n = self.points_in_base.shape[0], line.shape[0]
-        axes = frames[2]
-        delta = np.abs(line)
-        shift = delta @ self._coupling  # s_j = sum_{i<j} |Δ_i| C_ij
-        turn = delta @ np.triu(np.ones((n, n)), 1)  # A_j = sum_{i<j} |Δ_i|
-        after = np.triu(np.ones((n, n)), 1)  # after[b, a] = 1 for a > b
-        widest = delta + 2.0 * (after @ delta)
-        here = np.linalg.norm(line[:, None] * axes + 2.0 * (after @ (line[:, None] * axes)), axis=1)
-        grows = delta * turn + 2.0 * (after @ (delta * turn))
-        weight = delta * np.minimum(widest, here + h * grows)
-        dist = geometry[1 + 5 * P : 1 + 5 * P + P * n].reshape(P, n)
-        radius = geometry[1 + 5 * P + P * n :].reshape(P, n)
-        out: FloatArray = (radius + h * (shift + dist * turn + h * (0.5 * shift * turn))) @ weight
-        return out
-
-    def _conditions(
-        self,
-        frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-        line: FloatArray,
-        floor: float,
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Per vertex and condition (P, 5): ``alpha``, ``beta`` and ``gamma`` (``|l| / 2``)."""
-        p0, p1 = self.velocity(frames, line)
-        cam = self.camera
-        m = cam.margin_px
-        ell = np.array(
-            [
-                (cam.fx, 0.0, cam.cx - m - floor),
-                (-cam.fx, 0.0, cam.width - m - floor - cam.cx),
-                (0.0, cam.fy, cam.cy - m - floor),
-                (0.0, -cam.fy, cam.height - m - floor - cam.cy),
-            ]
-        )
-        alpha = np.concatenate([p0 @ ell.T, p0[:, 2:] - cam.near_m], axis=1)  # (P, 5)
-        beta = np.concatenate([p1 @ ell.T, p1[:, 2:]], axis=1)
-        gamma = np.concatenate([0.5 * np.linalg.norm(ell, axis=1), [0.5]])
-        return alpha, beta, np.broadcast_to(gamma, alpha.shape)
-
-    def interval(
-        self,
-        ends: tuple[
-            tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-            tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-        ],
-        geometry: tuple[FloatArray, FloatArray],
-        line: FloatArray,
-        floor: float,
-        h: float,
-    ) -> bool:
-        """Both ends' bounds prove every margin ``>= floor`` between two points ``h`` apart.
-
-        The twin of ``_kernels._taylor_interval``: for every vertex and condition, the
-        stretch proven forward from the first point and the one proven backward from the
-        second (its rate reversed) overlap, with the smaller of the two ends' curvature
-        bounds over the interval.
-
-        Args:
-            ends: :meth:`frames` at the two points, in path order.
-            geometry: Their rows of :meth:`ReferenceBounds.margin_geometry`.
-            line: (n,) ``Δ = q1 - q0`` [rad] of the line.
-            floor: The margin to prove [px].
-            h: The points' distance [fraction of the line].
-        """
-        alpha_a, beta_a, gamma = self._conditions(ends[0], line, floor)
-        alpha_b, beta_b, _ = self._conditions(ends[1], line, floor)
-        bound = np.minimum(
-            self.curvature(ends[0], geometry[0], line, h),
-            self.curvature(ends[1], geometry[1], line, h),
-        )
-        c = gamma * bound[:, None]
-        reach = _roots(alpha_a, beta_a, c) + _roots(alpha_b, -beta_b, c)
-        return bool(np.all(TAYLOR_SAFETY * reach >= h))
-
-    def step(
-        self,
-        frames: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
-        geometry: FloatArray,
-        line: FloatArray,
-        floor: float,
-        rest: float,
-    ) -> float:
-        """The longest step (at most ``rest``) over which every margin stays ``>= floor``.
-
-        The twin of ``_kernels._taylor_step``: with the curvature bounded over ``H``
-        (first ``rest``, then up to three times twice the step so far), each border and
-        the near plane is a concave quadratic in the step; the smallest positive root,
-        times :data:`~visway._kernels.TAYLOR_SAFETY`, is a step that holds.
-
-        Args:
-            frames: :meth:`frames` at the point.
-            geometry: The point's row of :meth:`ReferenceBounds.margin_geometry`.
-            line: (n,) ``Δ = q1 - q0`` [rad] of the line (per unit fraction).
-            floor: The margin to prove [px].
-            rest: The longest step wanted [fraction of the line].
-        """
-        alpha, beta, gamma = self._conditions(frames, line, floor)
-
-        def bounded(top: float) -> float:
-            c = gamma * self.curvature(frames, geometry, line, top)[:, None]
-            return float(min(top, TAYLOR_SAFETY * float(_roots(alpha, beta, c).min())))
-
-        h = bounded(rest)
-        for _ in range(TAYLOR_ROUNDS):
-            top = min(2.0 * h, rest)
-            if top <= h:
-                break
-            g = bounded(top)
-            if g <= h:
-                break
-            h = g
-        return h
-
-
-def _roots(alpha: FloatArray, beta: FloatArray, c: FloatArray) -> FloatArray:
-    """Positive roots of ``alpha + beta h - c h^2`` (``c >= 0``).
-
-    ``inf`` where there is none, 0 where ``alpha <= 0``.
-    """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        disc = np.sqrt(beta * beta + 4.0 * c * alpha)
-        up = np.where(c <= 0.0, np.inf, (beta + disc) / (2.0 * c))
-        down = 2.0 * alpha / (disc - beta)
-    out: FloatArray = np.where(alpha > 0.0, np.where(beta >= 0.0, up, down), 0.0)
-    return out

@@ -1,10 +1,11 @@
-"""The second-order bound of the path certificate on straight joint-space lines (issue 15).
+"""The Taylor bound of the path certificate on straight joint-space lines (issue 15).
 
-Each piece of :class:`~visway.vision.margin_bound.SecondOrderBound` against plain numbers:
-the kernel's frames against Pinocchio's, the exact rate ``p'(0)`` against central finite
-differences, the curvature bound against second differences at dense instants of the step
-(the largest measured / bound ratio is printed), and the step it takes against the
-margin at dense instants. ``tests/test_path_margin.py`` checks that the kernel's walk (which
+Each piece of :class:`~visway.vision.taylor_bound.TaylorBound` against plain numbers: the
+kernel's frames against Pinocchio's, the exact ``p'(0)`` and ``p''(0)`` against central
+finite differences, the curvature and jerk bounds against second and third differences at
+dense instants of the step (the largest measured / bound ratios are printed), the cubic's
+first root against the cubic at dense points, and the step it takes against the margin at
+dense instants. ``tests/test_path_margin.py`` checks that the kernel's walk (which
 uses the same bound inline) takes the same points as the twin's.
 """
 
@@ -24,12 +25,14 @@ from visway.errors import InvalidInputError
 from visway.kinematics.robot import Robot
 from visway.testing import named_robot
 from visway.vision.camera import xc_hr70
-from visway.vision.margin_bound import ReferenceBounds, SecondOrderBound, reference_coupling
+from visway.vision.margin_bound import ReferenceBounds, reference_coupling
 from visway.vision.target import Box, Target
+from visway.vision.taylor_bound import TaylorBound, cubic_reach
 from visway.vision.visibility import VisibilityChecker
 
 A465 = named_robot("a465")
 RATIOS: list[float] = []
+JERK_RATIOS: list[float] = []
 
 
 def _robot(name: str) -> Robot:
@@ -69,7 +72,7 @@ class _Setup(NamedTuple):
     checker: VisibilityChecker
     q: np.ndarray
     line: np.ndarray
-    second: SecondOrderBound
+    second: TaylorBound
     frames: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     geometry: np.ndarray
 
@@ -79,7 +82,7 @@ def _setup(seed: int, robot_name: str) -> _Setup:
     rng = np.random.default_rng(seed)
     checker, q, line = _case(rng, robot)
     pts = checker.points_in_base
-    second = SecondOrderBound(robot, checker.camera, pts)
+    second = TaylorBound(robot, checker.camera, pts)
     geometry = ReferenceBounds(robot, checker.camera, pts).margin_geometry(q[None])[0]
     return _Setup(robot, rng, checker, q, line, second, second.frames(q), geometry)
 
@@ -96,13 +99,18 @@ def test_the_rate_is_exact_and_the_curvature_bound_holds(seed: int, robot_name: 
     np.testing.assert_allclose(kernel[9:12], frames[1], atol=1e-12)
     np.testing.assert_allclose(kernel[12 : 12 + 3 * n].reshape(n, 3), frames[2], atol=1e-12)
     np.testing.assert_allclose(kernel[12 + 3 * n :].reshape(n, 3), frames[3], atol=1e-12)
-    p0, p1 = second.velocity(frames, line)
+    p0, p1, p2 = second.derivatives(frames, line)
     np.testing.assert_allclose(p0, _in_camera(robot, pts, q), atol=1e-12)
     eps = 1e-6
     fd = (_in_camera(robot, pts, q + eps * line) - _in_camera(robot, pts, q - eps * line)) / (
         2 * eps
     )
     np.testing.assert_allclose(p1, fd, rtol=1e-6, atol=1e-7)
+    eps = 1e-4
+    fd2 = (
+        _in_camera(robot, pts, q + eps * line) - 2.0 * p0 + _in_camera(robot, pts, q - eps * line)
+    ) / eps**2
+    np.testing.assert_allclose(p2, fd2, rtol=1e-5, atol=1e-5 * max(1.0, np.abs(p2).max()))
     h = float(rng.choice([0.05, 0.3, 1.0]))
     bound = second.curvature(frames, geometry, line, h)
     eps = 1e-4
@@ -116,6 +124,20 @@ def test_the_rate_is_exact_and_the_curvature_bound_holds(seed: int, robot_name: 
         worst = max(worst, float((np.linalg.norm(acc, axis=1) / bound).max()))
     RATIOS.append(worst)
     assert worst <= 1.0 + 1e-4
+    jerk = second.jerk(frames, geometry, line, h, bound)
+    eps = 2e-3
+    worst = 0.0
+    for t in np.linspace(2 * eps, h - 2 * eps, 25):  # the stencil inside the step
+        third = (
+            sum(
+                w * _in_camera(robot, pts, q + (t + k * eps) * line)
+                for w, k in ((-0.5, -2.0), (1.0, -1.0), (-1.0, 1.0), (0.5, 2.0))
+            )
+            / eps**3
+        )
+        worst = max(worst, float((np.linalg.norm(third, axis=1) / jerk).max()))
+    JERK_RATIOS.append(worst)
+    assert worst <= 1.0 + 1e-3
 
 
 STEPS: list[float] = []
@@ -134,7 +156,7 @@ def test_the_step_keeps_the_margin_at_dense_instants(seed: int, robot_name: str)
     h = second.step(frames, geometry, line, floor, rest)
     assert 0.0 <= h <= rest
     # the kernel's step from the same point (what advance_margin takes) is the twin's
-    kernel = _kernels.second_order_step(
+    kernel = _kernels.taylor_step(
         checker.robot.chain.kernel_chain().astuple(),
         checker.points_in_base,
         checker.camera.kernel_intrinsics().astuple(),
@@ -171,6 +193,37 @@ def test_an_interval_proven_from_both_ends_keeps_the_margin(seed: int, robot_nam
         assert dense.min() >= floor - 1e-9
 
 
+@settings(max_examples=300, deadline=None)
+@given(
+    coef=st.tuples(
+        st.floats(1e-6, 10.0),
+        st.floats(-50.0, 50.0),
+        st.floats(-50.0, 50.0),
+        st.floats(1e-6, 200.0),
+    ),
+    cap=st.floats(1e-3, 2.0),
+)
+def test_the_cubic_reach_is_its_first_root(
+    coef: tuple[float, float, float, float], cap: float
+) -> None:
+    alpha, beta, kappa, c = coef
+    s = float(cubic_reach(np.array(alpha), np.array(beta), np.array(kappa), np.array(c), cap))
+    assert 0.0 <= s <= cap
+
+    def f(h: np.ndarray) -> np.ndarray:
+        out: np.ndarray = alpha + h * (beta + h * (kappa - c * h))
+        return out
+
+    assert f(np.linspace(0.0, s, 2001)).min() >= -1e-9 * max(1.0, abs(alpha), abs(beta))
+    if s < cap:  # a root: the cubic is below zero just after it
+        assert f(np.array(min(cap, s * (1 + 1e-9) + 1e-12))) <= 1e-9 * max(1.0, abs(beta))
+    # it never runs past a point where a dense scan finds the cubic below zero
+    grid = np.linspace(0.0, cap, 20001)
+    below = np.flatnonzero(f(grid) < 0.0)
+    assert s <= (grid[below[0]] if below.size else cap) + 1e-12
+    assert cubic_reach(np.array(0.0), np.array(beta), np.array(kappa), np.array(c), cap) == 0.0
+
+
 _SLIDER = """<?xml version="1.0"?>
 <robot name="slider">
   <link name="base"/><link name="l1"/><link name="tool"/>
@@ -187,14 +240,16 @@ def test_prismatic_chains_are_refused(tmp_path: Path) -> None:
     path = tmp_path / "slider.urdf"
     path.write_text(_SLIDER)
     robot = Robot.from_urdf(path, "tool")
-    assert SecondOrderBound.of(robot, xc_hr70(), np.zeros((1, 3))) is None
+    assert TaylorBound.of(robot, xc_hr70(), np.zeros((1, 3))) is None
     with pytest.raises(InvalidInputError, match="revolute"):
-        SecondOrderBound(robot, xc_hr70(), np.zeros((1, 3)))
+        TaylorBound(robot, xc_hr70(), np.zeros((1, 3)))
 
 
 def test_report_the_largest_ratio() -> None:
     if RATIOS:
         print(f"\nlargest measured |p''| / bound: {max(RATIOS):.3f} over {len(RATIOS)} steps")
+    if JERK_RATIOS:
+        print(f"largest measured |p'''| / bound: {max(JERK_RATIOS):.3f} ({len(JERK_RATIOS)})")
     if STEPS:
         print(f"steps: median {np.median(STEPS):.3f} of the rest ({len(STEPS)} steps)")
     print(f"intervals proven from both ends: {len(INTERVALS)}")
