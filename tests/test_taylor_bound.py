@@ -221,7 +221,37 @@ def test_the_cubic_reach_is_its_first_root(
     grid = np.linspace(0.0, cap, 20001)
     below = np.flatnonzero(f(grid) < 0.0)
     assert s <= (grid[below[0]] if below.size else cap) + 1e-12
+    # and it reaches a simple first root (numpy's roots) to 1e-9 of it
+    roots = np.roots([-c, kappa, beta, alpha])
+    real = np.sort(roots[(np.abs(roots.imag) < 1e-12) & (roots.real > 0.0)].real)
+    crossing = [r for r in real if r < cap and abs(beta + r * (2 * kappa - 3 * c * r)) > 1e-3]
+    if crossing and f(np.linspace(0.0, crossing[0], 2001)[:-1]).min() > 0.0:
+        assert s == pytest.approx(crossing[0], rel=1e-9)
     assert cubic_reach(np.array(0.0), np.array(beta), np.array(kappa), np.array(c), cap) == 0.0
+
+
+def test_the_cubic_reach_over_many_random_cubics() -> None:
+    """20,000 cubics over several decades at once: never past a root, and each first root."""
+    rng = np.random.default_rng(15)
+    N = 20_000
+    alpha = 10 ** rng.uniform(-6, 1, N)
+    beta = rng.uniform(-50, 50, N) * 10 ** rng.uniform(-3, 1, N)
+    kappa = rng.uniform(-50, 50, N) * 10 ** rng.uniform(-3, 1, N)
+    c = 10 ** rng.uniform(-6, 5, N)
+    cap = 1.5
+    s = cubic_reach(alpha, beta, kappa, c, cap)
+    h = s[:, None] * np.linspace(0.0, 1.0, 200)[None]
+    f = alpha[:, None] + h * (beta[:, None] + h * (kappa[:, None] - c[:, None] * h))
+    assert f.min() >= -1e-9
+    for i in range(0, N, 10):  # the first root, where it is simple, to 1e-9
+        roots = np.roots([-c[i], kappa[i], beta[i], alpha[i]])
+        real = np.sort(roots[(np.abs(roots.imag) < 1e-12) & (roots.real > 0.0)].real)
+        first = real[0] if real.size else np.inf
+        slope = beta[i] + first * (2 * kappa[i] - 3 * c[i] * first)
+        if first < cap and abs(slope) > 1e-6:
+            assert s[i] == pytest.approx(first, rel=1e-9)
+        elif first >= cap:
+            assert s[i] == cap
 
 
 _SLIDER = """<?xml version="1.0"?>

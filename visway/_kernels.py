@@ -1964,8 +1964,9 @@ def _taylor_bounded_step(tay, g, joints, H):
     return h
 
 
-#: Bisections of the third-order bound's first root (the bracket shrinks to 2^-44 of the step).
-CUBIC_BISECTIONS = 44
+#: Newton steps for the third-order bound's first root (bisections where Newton would leave
+#: the bracket); a root not reached keeps the bracket's lower end, a shorter step that holds.
+CUBIC_NEWTON = 8
 
 
 @njit(cache=CACHE, inline="always")
@@ -2001,8 +2002,12 @@ def _cubic_reach(alpha, beta, kappa, c, H):
     0 when ``alpha <= 0`` or ``c <= 0`` (no third-order bound). ``f'`` is a downward
     parabola: ``f`` falls to its local minimum at ``h_-``, rises to its local maximum at
     ``h_+`` and falls after, so the first root (if any before ``H``) lies in a bracket on
-    which ``f`` falls monotonically; :data:`CUBIC_BISECTIONS` bisections keep its lower
-    end, where ``f >= 0``.
+    which ``f`` falls monotonically and ``f >= 0`` before it; split at the inflection
+    ``kappa / 3c`` when it lies inside, ``f`` is convex or concave on it. :data:`CUBIC_NEWTON`
+    Newton steps from the bracket's left end (convex) or from a point above the root within
+    a factor 3 of it (concave) converge monotonically (a bisection wherever one would leave the bracket) and shrink it; its lower
+    end always has ``f >= 0``, and the last iterate, moved ``1e-10`` of itself towards zero,
+    replaces it if ``f >= 0`` there too.
     """
     if not (alpha > 0.0) or not (c > 0.0):
         return 0.0
@@ -2029,12 +2034,44 @@ def _cubic_reach(alpha, beta, kappa, c, H):
             if fH >= 0.0:
                 return H
             lo = max(top, 0.0)
-    for _ in range(CUBIC_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        if alpha + mid * (beta + mid * (kappa - c * mid)) >= 0.0:
-            lo = mid
+    bend = kappa / (3.0 * c)  # f is convex before, concave after
+    if lo < bend < hi:
+        if alpha + bend * (beta + bend * (kappa - c * bend)) >= 0.0:
+            lo = bend
         else:
-            hi = mid
+            hi = bend
+    # Newton from where it converges monotonically without leaving the bracket: its left
+    # end (convex), or (concave) above the root: with f' and f'' <= 0 at the left end, each
+    # of f'(lo) d, f''(lo) d^2 / 2 and -c d^3 alone would bring f to zero by ``d``
+    x = lo
+    if hi > bend:
+        f0 = alpha + lo * (beta + lo * (kappa - c * lo))
+        d = (f0 / c) ** (1.0 / 3.0)
+        s1 = beta + lo * (2.0 * kappa - 3.0 * c * lo)
+        s2 = 2.0 * kappa - 6.0 * c * lo
+        if s1 < 0.0:
+            d = min(d, f0 / -s1)
+        if s2 < 0.0:
+            d = min(d, math.sqrt(2.0 * f0 / -s2))
+        x = min(hi, lo + d)
+    for _ in range(CUBIC_NEWTON):
+        fx = alpha + x * (beta + x * (kappa - c * x))
+        if fx >= 0.0:
+            lo = x
+        else:
+            hi = x
+        slope = beta + x * (2.0 * kappa - 3.0 * c * x)
+        nx = 0.5 * (lo + hi)
+        if slope < 0.0:
+            nx = x - fx / slope
+            if abs(nx - x) <= 1e-13 * x:
+                break  # x is the root to rounding
+        if not (lo < nx < hi):
+            nx = 0.5 * (lo + hi)
+        x = nx
+    x *= 1.0 - 1e-10
+    if x > lo and alpha + x * (beta + x * (kappa - c * x)) >= 0.0:
+        lo = x
     return lo
 
 

@@ -76,8 +76,8 @@ TAYLOR_SAFETY: Final[float]
 TAYLOR_ROUNDS: Final[int]
 #: How many Taylor steps ahead the walk tries a point proven from both ends.
 LOOKAHEAD: Final[float]
-#: Bisections of the third-order bound's first root.
-CUBIC_BISECTIONS: Final[int]
+#: Newton steps for the third-order bound's first root.
+CUBIC_NEWTON: Final[int]
 
 IBVS_RUNNING: Final[int]
 IBVS_CONVERGED: Final[int]

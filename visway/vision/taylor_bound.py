@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from visway._kernels import CUBIC_BISECTIONS, TAYLOR_ROUNDS, TAYLOR_SAFETY
+from visway._kernels import CUBIC_NEWTON, TAYLOR_ROUNDS, TAYLOR_SAFETY
 from visway.errors import InvalidInputError
 from visway.kinematics.robot import Robot
 from visway.typing import FloatArray
@@ -289,8 +289,13 @@ def cubic_reach(
     Elementwise, the twin of the kernel's ``_cubic_reach``: 0 where ``alpha <= 0`` or ``c
     <= 0``. The cubic falls to its local minimum ``h_-``, rises to its local maximum ``h_+``
     and falls after; the first root before ``cap`` lies in a bracket on which it falls, and
-    :data:`~visway._kernels.CUBIC_BISECTIONS` bisections keep the bracket's lower end.
+    split at the inflection when it lies inside, the cubic is convex or concave there, and
+    :data:`~visway._kernels.CUBIC_NEWTON` guarded Newton steps from the left end (convex)
+    or from above the root (concave) shrink the bracket, whose lower end (where the cubic
+    is ``>= 0``) is the answer; the last iterate, moved ``1e-10`` of itself towards zero,
+    replaces it where the cubic is ``>= 0`` there too.
     """
+    alpha, beta, kappa, c = (np.asarray(v, dtype=np.float64) for v in (alpha, beta, kappa, c))
     alpha, beta, kappa, c = np.broadcast_arrays(alpha, beta, kappa, c)
 
     def f(h: FloatArray | float) -> FloatArray:
@@ -303,18 +308,36 @@ def cubic_reach(
         low = (kappa - sq) / (3.0 * c)
         top = (kappa + sq) / (3.0 * c)
         m = np.minimum(low, cap)
-        holds = f(cap) >= 0.0
         dip = (disc > 0.0) & (low > 0.0) & (f(m) < 0.0)  # the root before the local minimum
+        done = ~dip & (f(cap) >= 0.0)
         lo = np.where(dip | (disc <= 0.0), 0.0, np.maximum(top, 0.0))
         hi = np.where(dip, m, cap)
-    done = ~dip & holds
-    valid = (alpha > 0.0) & (c > 0.0)
-    lo = np.where(done, cap, lo)
-    hi = np.where(done, cap, hi)
-    for _ in range(CUBIC_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        ok = f(mid) >= 0.0
-        lo = np.where(ok | done, np.where(done, cap, mid), lo)
-        hi = np.where(ok | done, hi, mid)
-    out: FloatArray = np.where(valid, lo, 0.0)
+        bend = kappa / (3.0 * c)  # convex before, concave after
+        inside = (lo < bend) & (bend < hi)
+        above = f(bend) >= 0.0
+        lo = np.where(inside & above, bend, lo)
+        hi = np.where(inside & ~above, bend, hi)
+        # Newton converges monotonically from the left end (convex) or from above the root
+        f0 = f(lo)
+        d = (f0 / c) ** (1.0 / 3.0)
+        s1 = beta + lo * (2.0 * kappa - 3.0 * c * lo)
+        s2 = 2.0 * kappa - 6.0 * c * lo
+        d = np.where(s1 < 0.0, np.minimum(d, f0 / -s1), d)
+        d = np.where(s2 < 0.0, np.minimum(d, np.sqrt(2.0 * f0 / -s2)), d)
+        x = np.where(hi <= bend, lo, np.minimum(hi, lo + d))
+        active = np.ones(x.shape, dtype=bool)
+        for _ in range(CUBIC_NEWTON):
+            fx = f(x)
+            lo = np.where(active & (fx >= 0.0), x, lo)
+            hi = np.where(active & (fx < 0.0), x, hi)
+            slope = beta + x * (2.0 * kappa - 3.0 * c * x)
+            newton = slope < 0.0
+            nx = np.where(newton, x - fx / slope, 0.5 * (lo + hi))
+            converged = newton & (np.abs(nx - x) <= 1e-13 * x)  # x is the root to rounding
+            nx = np.where((lo < nx) & (nx < hi), nx, 0.5 * (lo + hi))
+            x = np.where(active & ~converged, nx, x)
+            active &= ~converged
+        x = x * (1.0 - 1e-10)
+        lo = np.where((x > lo) & (f(x) >= 0.0), x, lo)
+    out: FloatArray = np.where((alpha > 0.0) & (c > 0.0), np.where(done, cap, lo), 0.0)
     return out
