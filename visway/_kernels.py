@@ -1773,7 +1773,7 @@ def _line_coefficients(g, waypoints, j, coupling, types, work):
 
 @njit(cache=CACHE, inline="always")
 def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay, joints):
-    """Per vertex (P, 20) into ``tay`` and per joint (n, 6) into ``joints``: the bound's terms.
+    """Per vertex (P, 20) into ``tay`` and per joint (n, 9) into ``joints``: the bound's terms.
 
     The Taylor bound from a point on segment ``j`` of a straight line (all joints
     revolute): a base-fixed vertex ``P`` is, in the camera frame, ``p(h) = R(h)^T (P -
@@ -1785,7 +1785,10 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
     |Δ_a| A_a``, and at most ``W_b = |Δ_b| + 2 sum_{a>b} |Δ_a|``; ``r_b`` the distance to
     axis ``b`` grows as in :func:`margin_lower`; ``s``, ``A`` of :func:`_travel`, per unit
     of ``h``, ``work[0..2]`` hold them for this segment) and :func:`_jerk` bounds ``|p'''|``.
-    ``joints`` rows: ``(|Δ_b|, W_b, |V_b|, U_b, s_b, A_b)``. Every border condition "margin
+    ``joints`` rows: ``(|Δ_b|, W_b, |V_b|, U_b, s_b, A_b, |V_b'|, Y_b, |w|)`` (``V_b' =
+    Δ_b z_b' + 2 sum_{a>b} Δ_a z_a'``, ``z_a' = w_{<a} x z_a``, ``|z_a''| <= sum_{c<a}
+    |Δ_c| A_c + A_a^2``, ``Y_b = |Δ_b| |z_b''| + 2 sum_{a>b} |Δ_a| |z_a''|``, ``w = sum_b
+    Δ_b z_b`` the camera's turn rate). Every border condition "margin
     ``>= floor``" is ``l . p >= 0`` for a fixed ``l`` (while ``Z > 0``): ``l = (f_x, 0, c_x -
     m - floor)`` for ``u - m >= floor``, likewise the other three, and ``Z - near > 0`` for
     the near plane. Hence over ``[0, h]`` each is at least ``alpha + beta h - gamma h^2
@@ -1798,12 +1801,33 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
     n = delta.shape[0]
     P = tay.shape[0]
     fx, fy, cx, cy, width, height, margin, near = cam
-    vel = work[9]  # V_b (n, 3)
+    vel = work[9]  # V_b (n, 3), then z_b' (n, 3)
+    wx = 0.0  # w_{<b} = sum_{a<b} Δ_a z_a, the turn rate of the link before joint b
+    wy = 0.0
+    wz = 0.0
+    bend = 0.0  # sum_{a<b} |Δ_a| A_a: |w_{<b}'| at most
+    for b in range(n):
+        db = waypoints[j + 1, b] - waypoints[j, b]
+        zx = frames[12 + 3 * b]
+        zy = frames[13 + 3 * b]
+        zz = frames[14 + 3 * b]
+        vel[b, 3] = wy * zz - wz * zy  # z_b' = w_{<b} x z_b
+        vel[b, 4] = wz * zx - wx * zz
+        vel[b, 5] = wx * zy - wy * zx
+        joints[b, 7] = bend + turn[b] * turn[b]  # |z_b''| at most, for now
+        wx += db * zx
+        wy += db * zy
+        wz += db * zz
+        bend += delta[b] * turn[b]
     acc = 0.0  # sum_{a>b} |Δ_a|
     grow = 0.0  # sum_{a>b} |Δ_a| A_a
+    curl = 0.0  # sum_{a>b} |Δ_a| |z_a''|
     sx = 0.0  # sum_{a>b} Δ_a z_a
     sy = 0.0
     sz = 0.0
+    tx = 0.0  # sum_{a>b} Δ_a z_a'
+    ty = 0.0
+    tz = 0.0
     for b in range(n - 1, -1, -1):
         db = waypoints[j + 1, b] - waypoints[j, b]
         zx = frames[12 + 3 * b]
@@ -1821,11 +1845,24 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
         joints[b, 3] = delta[b] * turn[b] + 2.0 * grow  # ... grows at most this fast
         joints[b, 4] = shift[b]
         joints[b, 5] = turn[b]
+        ux = db * vel[b, 3] + 2.0 * tx  # V_b' here
+        uy = db * vel[b, 4] + 2.0 * ty
+        uz = db * vel[b, 5] + 2.0 * tz
+        joints[b, 6] = math.sqrt(ux * ux + uy * uy + uz * uz)
+        zdd = joints[b, 7]
+        joints[b, 7] = delta[b] * zdd + 2.0 * curl  # |V_b''| at most
         acc += delta[b]
         grow += delta[b] * turn[b]
+        curl += delta[b] * zdd
         sx += db * zx
         sy += db * zy
         sz += db * zz
+        tx += db * vel[b, 3]
+        ty += db * vel[b, 4]
+        tz += db * vel[b, 5]
+    spin = math.sqrt(sx * sx + sy * sy + sz * sz)  # |w|, the camera's turn rate here
+    for b in range(n):
+        joints[b, 8] = spin
     kl = cx - margin - floor
     kr = width - margin - floor - cx
     kt = cy - margin - floor
@@ -1915,7 +1952,7 @@ def _taylor_root(alpha, beta, c):
 def _curvature(g, joints, v, H):
     """Vertex ``v``'s bound on ``|p''|`` [m] over a step ``[0, H]`` from the point of ``g``.
 
-    ``sum_b |Δ_b| min(W_b, |V_b| + H U_b) r_b(H)``: ``joints`` (n, 6) of
+    ``sum_b |Δ_b| min(W_b, |V_b| + H U_b) r_b(H)``: ``joints`` (n, 9) of
     :func:`_taylor_coefficients`, ``r_b(H) = r_b + H (s_b + |P - o_b| A_b) + H^2 s_b A_b / 2``
     from the point's :func:`margin_geometry` row ``g``.
     """
@@ -1973,26 +2010,31 @@ CUBIC_NEWTON = 8
 def _jerk(g, joints, v, H, B):
     """Vertex ``v``'s bound on ``|p'''|`` [m] over a step ``[0, H]`` from the point of ``g``.
 
-    ``p''' = R^T (X' - omega x X)`` with ``X = sum_b V_b x e_b`` (``|X| <= B``, the
-    :func:`_curvature` bound over the step) and ``omega = sum_b Δ_b z_b``, so ``|p'''| <=
-    sum_b |Δ_b| (U_b r_b(H) + min(W_b, |V_b| + H U_b) (A_b |P - o_b|(H) + s_b)) + B sum_b
-    |Δ_b|``: ``|V_b'| <= U_b``, ``|e_b'| <= |Δ_b| (A_b |P - o_b| + s_b)``, ``|P - o_b|(H) =
-    |P - o_b| + H s_b``; ``joints`` of :func:`_taylor_coefficients`.
+    ``p''' = R^T (X' - w x X)`` with ``X = sum_b V_b x e_b`` (``|X| <= B``, the
+    :func:`_curvature` bound over the step) and ``w = sum_b Δ_b z_b``, so ``|p'''| <=
+    sum_b |Δ_b| (|V_b'| r_b(H) + |V_b| (A_b |P - o_b|(H) + s_b)) + |w| B``, each factor at
+    most its value here plus its growth over the step: ``|V_b'| <= min(U_b, |V_b'(0)| + H
+    Y_b)`` (``Y_b`` bounds ``|V_b''|``), ``|V_b| <= min(W_b, |V_b(0)| + H U_b)``, ``|w| <=
+    min(sum_b |Δ_b|, |w(0)| + H sum_b |Δ_b| A_b)``, ``|e_b'| <= |Δ_b| (A_b |P - o_b| +
+    s_b)``, ``|P - o_b|(H) = |P - o_b| + H s_b``; ``joints`` of :func:`_taylor_coefficients`.
     """
     n = joints.shape[0]
     P = (g.shape[0] - 1) // (5 + 2 * n)
     base = 1 + 5 * P + v * n
     out = 0.0
     omega = 0.0
+    growth = 0.0
     for b in range(n):
         s = joints[b, 4]
         A = joints[b, 5]
         d = g[base + b]
         r = g[base + P * n + b] + H * (s + d * A + H * (0.5 * s * A))
         V = min(joints[b, 1], joints[b, 2] + H * joints[b, 3])
-        out += joints[b, 0] * (joints[b, 3] * r + V * (A * (d + H * s) + s))
+        U = min(joints[b, 3], joints[b, 6] + H * joints[b, 7])
+        out += joints[b, 0] * (U * r + V * (A * (d + H * s) + s))
         omega += joints[b, 0]
-    return out + omega * B
+        growth += joints[b, 0] * A
+    return out + min(omega, joints[0, 8] + H * growth) * B
 
 
 @njit(cache=CACHE, inline="always")
@@ -2153,7 +2195,7 @@ def taylor_step(chain, points, cam, coupling, waypoints, x, floor, rest):
     _geometry_row(chain, q, points, cam, geo_work, row[:G])
     _store_frames(geo_work, row[G:])
     tay = np.empty((P, 20))
-    joints = np.empty((n, 6))
+    joints = np.empty((n, 9))
     work = (
         np.empty(n),
         np.empty(n),
@@ -2163,8 +2205,8 @@ def taylor_step(chain, points, cam, coupling, waypoints, x, floor, rest):
         tay,
         joints,
         np.empty((P, 20)),
+        np.empty((n, 9)),
         np.empty((n, 6)),
-        np.empty((n, 3)),
     )
     _travel(waypoints[0], waypoints[1], coupling, work[0], work[1], work[2])
     _taylor_coefficients(row[G:], row[:G], points, cam, waypoints, 0, floor, work, tay, joints)
@@ -2400,10 +2442,10 @@ def advance_margin(
         np.empty(n),
         np.empty((P, 3)),
         np.empty((P if revolute else 0, 20)),  # the Taylor bound: revolute chains
-        np.empty((n, 6)),
+        np.empty((n, 9)),
         np.empty((P if revolute else 0, 20)),  # ... from the other end of an interval
-        np.empty((n, 6)),
-        np.empty((n, 3)),  # V_b
+        np.empty((n, 9)),
+        np.empty((n, 6)),  # V_b, z_b'
     )
     second = revolute and move_start.shape[0] == 0
     path = (waypoints, move_start, move_end, types, coupling, near)

@@ -141,8 +141,12 @@ class TaylorBound:
     ) -> FloatArray:
         """Per vertex (P,): a bound ``C(h)`` on ``|p'''|`` [m] over the step ``[0, h]``.
 
-        ``sum_b |Δ_b| (U_b r_b(h) + min(W_b, |V_b| + h U_b) (A_b |P - o_b|(h) + s_b)) + B
-        sum_b |Δ_b|`` (the kernel's ``_jerk``), ``|P - o_b|(h) = |P - o_b| + h s_b``.
+        ``sum_b |Δ_b| (min(U_b, |V_b'(0)| + h Y_b) r_b(h) + min(W_b, |V_b| + h U_b) (A_b
+        |P - o_b|(h) + s_b)) + min(sum_b |Δ_b|, |w(0)| + h sum_b |Δ_b| A_b) B`` (the
+        kernel's ``_jerk``): ``V_b' = Δ_b z_b' + 2 sum_{a>b} Δ_a z_a'`` with ``z_a' =
+        w_{<a} x z_a``, ``Y_b = |Δ_b| Z_b + 2 sum_{a>b} |Δ_a| Z_a`` with ``Z_a = sum_{c<a}
+        |Δ_c| A_c + A_a^2`` (bounds on ``|V_b''|`` and ``|z_a''|``), ``w = sum_b Δ_b z_b``
+        and ``|P - o_b|(h) = |P - o_b| + h s_b``.
 
         Args:
             frames: :meth:`frames` at the point.
@@ -152,8 +156,20 @@ class TaylorBound:
             bound: (P,) a bound on ``|p''|`` over the step (:meth:`curvature`).
         """
         delta, shift, turn, grows, speed, dist, reach = self._terms(frames, geometry, line, h)
-        out: FloatArray = (grows * reach + speed * (turn * dist + shift)) @ delta
-        out += bound * float(delta.sum())
+        n = line.shape[0]
+        after = np.triu(np.ones((n, n)), 1)  # after[b, a] = 1 for a > b
+        spin = line[:, None] * frames[2]  # Δ_a z_a
+        before = np.cumsum(spin, axis=0) - spin  # w_{<a}
+        zdot = np.cross(before, frames[2])
+        vdot = np.linalg.norm(line[:, None] * zdot + 2.0 * (after @ (line[:, None] * zdot)), axis=1)
+        zdd = (delta * turn) @ after + turn * turn
+        wobble = delta * zdd + 2.0 * (after @ (delta * zdd))  # Y_b
+        rate = np.minimum(grows, vdot + h * wobble)
+        turning = min(
+            float(delta.sum()), float(np.linalg.norm(spin.sum(axis=0))) + h * float(delta @ turn)
+        )
+        out: FloatArray = (rate * reach + speed * (turn * dist + shift)) @ delta
+        out += bound * turning
         return out
 
     def conditions(
