@@ -113,7 +113,9 @@ def path_margin(
     seg, local = out.worst_segment, out.worst_parameter
     if isinstance(plan, LINE_PLANS):
         local = _line_time(plan, seg, local, float(durations[seg]))
-    begin = float(np.cumsum(durations)[seg - 1]) if seg > 0 else 0.0  # as the sampling adds
+    begin = 0.0
+    for d in durations.tolist()[:seg]:  # sequentially, as the sampling adds
+        begin = begin + d
     return MotionMargin(
         method="bound",
         min_margin_px=out.min_margin_px,
