@@ -1711,7 +1711,7 @@ def _reserve(rows, count, extra):
     return out
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE, _nrt=False)
 def _interval_terms(pts, a, b, n, types, coupling, near, delta, shift, turn, proven):
     """``(lower, fall)`` [px] of the interval between path points ``a`` and ``b``.
 
@@ -2137,7 +2137,7 @@ def _taylor_step(tay, g, joints, rest):
     return h
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE, _nrt=False)
 def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, path, work):
     """The Taylor bound from both ends proves the margin ``>= floor`` on ``[a, b]``.
 
@@ -2146,7 +2146,10 @@ def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, path, work):
     forward and the one proven from ``b`` backward (the rate at ``b`` reversed) overlap:
     ``reach_a + reach_b >= h``, each reach the longer of the second- and third-order ones.
     The curvature and jerk bounds are the smaller of the two ends' over the whole interval
-    (each bounds it there). ``path`` as :func:`_reaches`.
+    (each bounds it there). A condition whose two concave second-order bounds are both
+    ``>= 0`` a little past the middle (``h / (2 TAYLOR_SAFETY)``) is covered without its roots
+    (each holds from its end to there, and the stretches overlap). ``path`` as
+    :func:`_reaches`.
     """
     waypoints, coupling = path[0], path[4]
     frames_at = pts.shape[1] - 12 - 6 * n
@@ -2156,12 +2159,22 @@ def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, path, work):
     _travel(waypoints[j], waypoints[j + 1], coupling, work[0], work[1], work[2])
     _taylor_coefficients(pts[a, frames_at:], ga, points, cam, waypoints, j, floor, work, ta, ja)
     _taylor_coefficients(pts[b, frames_at:], gb, points, cam, waypoints, j, floor, work, tb, jb)
+    half = 0.5 * h / TAYLOR_SAFETY
     for v in range(ta.shape[0]):
         B = min(_curvature(ga, ja, v, h), _curvature(gb, jb, v, h))
         C = -1.0
         for k in range(5):
             gamma = ta[v, 4 * k + 2]
             c = gamma * B
+            alpha_a = ta[v, 4 * k]
+            alpha_b = tb[v, 4 * k]
+            if (
+                alpha_a > 0.0
+                and alpha_b > 0.0
+                and alpha_a + half * (ta[v, 4 * k + 1] - c * half) >= 0.0
+                and alpha_b - half * (tb[v, 4 * k + 1] + c * half) >= 0.0
+            ):
+                continue  # each concave bound holds over half the interval: no square roots
             ra = _taylor_root(ta[v, 4 * k], ta[v, 4 * k + 1], c)
             rb = _taylor_root(tb[v, 4 * k], -tb[v, 4 * k + 1], c)
             if TAYLOR_SAFETY * (ra + rb) >= h:
@@ -2237,7 +2250,7 @@ def _reaches(pts, a, j, xa, x, floor, n, path, work):
     return _side_lower(g, types, near, delta, shift, turn, floor) >= floor
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE, _nrt=False)
 def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, cam):
     """How far the path can advance from point ``a`` (at ``xa``) with the bound ``>= floor``.
 
@@ -2300,18 +2313,18 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
     return xa + lo, True
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE, _nrt=False)
 def _look_ahead(pts, where, xs, refine, state, model):
     """After a Taylor step ``xa -> xb``: try a point :data:`LOOKAHEAD` steps on.
 
     The point (or the segment's end, if nearer) is checked; if the bound from both ends
     (:func:`_taylor_interval`) proves the interval ``a`` to it, the walk jumps there and
     saves the points in between. Otherwise the walk goes on from ``xb`` and the point
-    waits ahead. Returns ``(b, xb, proven, ahead, count, checked, worst_point, pts)``
+    waits ahead. Returns ``(b, xb, proven, ahead, count, checked, worst_point)``
     (``b = end`` for "add the point at ``xb``"; ``ahead = -1`` for none). ``where`` is
     ``(a, end, j)``, ``xs`` ``(xa, xb, xe)``, ``refine`` ``(phase, tolerance, proven)``,
     ``state`` ``(count, checked, worst_point)``, ``model`` ``(chain, points, cam, path,
-    geo_work, work)``.
+    geo_work, work)``. ``pts`` must have room for one more row (:func:`_reserve`).
     """
     a, end, j = where
     xa, xb, xe = xs
@@ -2323,7 +2336,6 @@ def _look_ahead(pts, where, xs, refine, state, model):
     xt = xa + LOOKAHEAD * (xb - xa)
     t = end
     if xt < xe:
-        pts = _reserve(pts, count, 1)
         m = _add_point(
             pts, count, j, xt, chain, points, cam, waypoints, move_start, move_end, geo_work
         )
@@ -2338,25 +2350,36 @@ def _look_ahead(pts, where, xs, refine, state, model):
     if checked >= 0.0 and _taylor_interval(
         pts, a, t, j, xt - xa, floor, n, points, cam, path, work
     ):
-        return t, xt, floor, -1, count, checked, worst_point, pts
-    return end, xb, proven, (t if t != end else -1), count, checked, worst_point, pts
+        return t, xt, floor, -1, count, checked, worst_point
+    return end, xb, proven, (t if t != end else -1), count, checked, worst_point
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE, _nrt=False)
+def _point_geometry(pts, k, chain, points, cam, geo_work):
+    """Point ``k``'s geometry row and frames from its joints (columns ``2 : 2 + n``); its margin.
+
+    No reference counting (``_nrt=False``; nothing is allocated here): the path kernel's hot
+    helpers are compiled so, which makes a call several times cheaper.
+    """
+    n = chain[0].shape[0]
+    frames_at = pts.shape[1] - 12 - 6 * n
+    _geometry_row(chain, pts[k, 2 : 2 + n], points, cam, geo_work, pts[k, 2 + n : frames_at])
+    _store_frames(geo_work, pts[k, frames_at:])
+    return pts[k, 2 + n]
+
+
+@njit(cache=CACHE, _nrt=False)
 def _add_point(pts, count, j, x, chain, points, cam, waypoints, move_start, move_end, geo_work):
     """Point ``count`` of the path: parameter ``x`` of segment ``j``, its joints and geometry.
 
-    And its frames (:func:`_store_frames`) in the last ``12 + 6n`` columns.
+    And its frames (:func:`_store_frames`) in the last ``12 + 6n`` columns. ``pts`` must have
+    the row (:func:`_reserve`).
     """
     n = waypoints.shape[1]
-    frames_at = pts.shape[1] - 12 - 6 * n
     pts[count, 0] = x
     pts[count, 1] = j
-    q = pts[count, 2 : 2 + n]
-    _path_joints(waypoints, move_start, move_end, j, x, q)
-    _geometry_row(chain, q, points, cam, geo_work, pts[count, 2 + n : frames_at])
-    _store_frames(geo_work, pts[count, frames_at:])
-    return pts[count, 2 + n]
+    _path_joints(waypoints, move_start, move_end, j, x, pts[count, 2 : 2 + n])
+    return _point_geometry(pts, count, chain, points, cam, geo_work)
 
 
 @njit(cache=CACHE, inline="always")
@@ -2449,6 +2472,7 @@ def advance_margin(
     )
     second = revolute and move_start.shape[0] == 0
     path = (waypoints, move_start, move_end, types, coupling, near)
+    model = (chain, points, cam, path, geo_work, work)
     checked = np.inf
     worst_point = 0
     for k in range(M):
@@ -2457,9 +2481,7 @@ def advance_margin(
         pts[k, 1] = j
         for i in range(n):
             pts[k, 2 + i] = waypoints[k, i]
-        _geometry_row(chain, pts[k, 2 : 2 + n], points, cam, geo_work, pts[k, 2 + n : frames_at])
-        _store_frames(geo_work, pts[k, frames_at:])
-        if pts[k, 2 + n] < checked:
+        if _point_geometry(pts, k, chain, points, cam, geo_work) < checked:
             checked = pts[k, 2 + n]
             worst_point = k
     count = M
@@ -2547,13 +2569,14 @@ def advance_margin(
                     if ahead >= 0 and xb >= pts[ahead, 0]:
                         ahead = -1  # the step passed it
                     if ok and second and ahead < 0 and xb < xe and count < max_instants:
-                        b, xb, proven, ahead, count, checked, worst_point, pts = _look_ahead(
+                        pts = _reserve(pts, count, 1)
+                        b, xb, proven, ahead, count, checked, worst_point = _look_ahead(
                             pts,
                             (a, end, j),
                             (xa, xb, xe),
                             (phase, tolerance, proven),
                             (count, checked, worst_point),
-                            (chain, points, cam, path, geo_work, work),
+                            model,
                         )
                     if b == end and xb < xe:
                         pts = _reserve(pts, count, 1)
