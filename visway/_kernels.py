@@ -1929,6 +1929,50 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
         tay[v, 19] = Z2
 
 
+#: Slots of the path kernel's cache of Taylor terms (a point's, on a segment, at a floor).
+TERM_SLOTS = 8
+
+
+@njit(cache=CACHE, inline="always")
+def _terms(pts, a, j, floor, keep, points, cam, path, work):
+    """The cache slot holding point ``a``'s Taylor terms on segment ``j`` at ``floor``.
+
+    ``work[10]`` (S, P, 20) and ``work[11]`` (S, n, 9) hold what :func:`_taylor_coefficients`
+    computes, ``work[12]`` (S, 3) each slot's ``(a, j, floor)`` (``a = -1``: empty) and
+    ``work[13]`` the next slot to fill (round robin, passing over slot ``keep``: the other
+    end of an interval in use). A point's terms depend only on its frames, geometry, segment
+    and the floor, so a hit returns exactly what a computation would.
+    """
+    keys = work[12]
+    S = keys.shape[0]
+    for s in range(S):
+        if keys[s, 0] == a and keys[s, 1] == j and keys[s, 2] == floor:
+            return s
+    s = work[13][0]
+    if s == keep:
+        s = (s + 1) % S
+    work[13][0] = (s + 1) % S
+    n = path[0].shape[1]
+    frames_at = pts.shape[1] - 12 - 6 * n
+    _travel(path[0][j], path[0][j + 1], path[4], work[0], work[1], work[2])
+    _taylor_coefficients(
+        pts[a, frames_at:],
+        pts[a, 2 + n : frames_at],
+        points,
+        cam,
+        path[0],
+        j,
+        floor,
+        work,
+        work[10][s],
+        work[11][s],
+    )
+    keys[s, 0] = a
+    keys[s, 1] = j
+    keys[s, 2] = floor
+    return s
+
+
 #: The Taylor step is taken this much short of the bound's root (rounding).
 TAYLOR_SAFETY = 0.999
 #: Rounds of the Taylor step: each bounds the curvature and jerk over twice the last step.
@@ -2151,14 +2195,12 @@ def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, path, work):
     (each holds from its end to there, and the stretches overlap). ``path`` as
     :func:`_reaches`.
     """
-    waypoints, coupling = path[0], path[4]
     frames_at = pts.shape[1] - 12 - 6 * n
-    ta, ja, tb, jb = work[5], work[6], work[7], work[8]
     ga = pts[a, 2 + n : frames_at]
     gb = pts[b, 2 + n : frames_at]
-    _travel(waypoints[j], waypoints[j + 1], coupling, work[0], work[1], work[2])
-    _taylor_coefficients(pts[a, frames_at:], ga, points, cam, waypoints, j, floor, work, ta, ja)
-    _taylor_coefficients(pts[b, frames_at:], gb, points, cam, waypoints, j, floor, work, tb, jb)
+    sa = _terms(pts, a, j, floor, -1, points, cam, path, work)
+    sb = _terms(pts, b, j, floor, sa, points, cam, path, work)
+    ta, ja, tb, jb = work[10][sa], work[11][sa], work[10][sb], work[11][sb]
     half = 0.5 * h / TAYLOR_SAFETY
     for v in range(ta.shape[0]):
         B = min(_curvature(ga, ja, v, h), _curvature(gb, jb, v, h))
@@ -2269,12 +2311,8 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
     if path[1].shape[0] == 0:
         g = pts[a, 2 + n : frames_at]
         if work[5].shape[0] > 0:  # a revolute chain: the Taylor step
-            _travel(waypoints[j], waypoints[j + 1], path[4], work[0], work[1], work[2])
-            tay, joints = work[5], work[6]
-            _taylor_coefficients(
-                pts[a, frames_at:], g, points, cam, waypoints, j, floor, work, tay, joints
-            )
-            h = _taylor_step(tay, g, joints, rest)
+            slot = _terms(pts, a, j, floor, -1, points, cam, path, work)
+            h = _taylor_step(work[10][slot], g, work[11][slot], rest)
             if h >= rest:
                 return xe, True
             if not (h > PATH_SHORTEST):
@@ -2469,6 +2507,10 @@ def advance_margin(
         np.empty((P if revolute else 0, 20)),  # ... from the other end of an interval
         np.empty((n, 9)),
         np.empty((n, 6)),  # V_b, z_b'
+        np.empty((TERM_SLOTS, P if revolute else 0, 20)),  # cached Taylor terms (_terms)
+        np.empty((TERM_SLOTS, n, 9)),
+        np.full((TERM_SLOTS, 3), -1.0),
+        np.zeros(1, dtype=np.int64),
     )
     second = revolute and move_start.shape[0] == 0
     path = (waypoints, move_start, move_end, types, coupling, near)
