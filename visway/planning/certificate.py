@@ -164,17 +164,10 @@ def certificate_from(
         uncertainty: The set's reduction the margin was established under, or None.
     """
     segments = []
-    for j in range(margin.segment_min_px.size):
+    steps = margin.segment_steps.tolist()
+    for j, value in enumerate(margin.segment_min_px.tolist()):
         failed = _failed(margin, j)
-        segments.append(
-            SegmentCertificate(
-                j,
-                failed is None,
-                float(margin.segment_min_px[j]),
-                int(margin.segment_steps[j]),
-                failed,
-            )
-        )
+        segments.append(SegmentCertificate(j, failed is None, float(value), int(steps[j]), failed))
     certified = bool(segments) and all(s.certified for s in segments) and margin.complete
     if margin.method != "bound":
         level = "sampled"

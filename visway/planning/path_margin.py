@@ -99,8 +99,8 @@ def path_margin(
     if isinstance(plan, SequentialSegmentPlan):
         start, end, spans = plan.move_start, plan.move_end, durations
     else:  # straight lines: no rows (the kernel's convention)
-        start = end = np.zeros((0, wp.shape[1]))
-        spans = np.zeros(0)
+        start = end = _no_rows(wp.shape[1])
+        spans = _NO_SPANS
     refine = (options.tolerance_px, options.resolve_minimum, options.max_instants)
     out = None
     if isinstance(bounds, VisibilityChecker):
@@ -128,6 +128,21 @@ def path_margin(
         segment_steps=out.segment_steps,
         segment_complete=out.segment_complete,
     )
+
+
+#: The kernel's "straight lines" arguments: no rows (zero-size, so nothing can change them;
+#: writable, so the kernel's compiled signature stays the one of fresh arrays).
+_NO_SPANS = np.zeros(0)
+_NO_ROWS: dict[int, FloatArray] = {}
+
+
+def _no_rows(n: int) -> FloatArray:
+    """A (0, n) array, one per ``n``."""
+    rows = _NO_ROWS.get(n)
+    if rows is None:
+        rows = np.zeros((0, n))
+        _NO_ROWS[n] = rows
+    return rows
 
 
 def _line_time(

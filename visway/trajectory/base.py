@@ -163,6 +163,8 @@ def validate_waypoints(waypoints: ArrayLike, limits: JointLimits) -> FloatArray:
 
 def validate_fps(fps: float) -> float:
     """Check a sampling rate [1/s]: a real number, finite and > 0."""
+    if type(fps) is float and 0.0 < fps < math.inf:
+        return fps  # the common case, without the abstract-class check
     if isinstance(fps, bool) or not isinstance(fps, Real):
         raise InvalidInputError(
             f"fps must be a real number, got {fps!r}", received=repr(fps), expected="float > 0"
