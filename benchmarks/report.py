@@ -51,14 +51,14 @@ PROFILE_NOTES = {
         "baseline runs the IBVS steps per iteration in NumPy + Pinocchio."
     ),
     "certify": (
-        "Profile: one kernel call per motion (about 7 us for a motion with no step); per "
-        "checked point the geometry of the bound (the camera pose, and per vertex and joint "
-        "the distance to the joint's origin and axis: 2 P n square roots, ~0.8 us), its "
-        "frames, and the second-order step in closed form (~1 us). The paper experiments' "
-        "long segments need 9 and 19 points yes/no, 19 and 36 resolved to 0.5 px: near the "
-        "minimum a second-order step covers about sqrt(2 tolerance / curvature bound). "
-        "Around the call, ~10-15 us of Python (the interpolator's plan, the result, the "
-        "certificate)."
+        "Profile (timeit on paper_experiment_1): one kernel call per motion, about 5 us for "
+        "a motion with no step (the dispatch, ~30 buffers, the two waypoints' geometry and "
+        "frames), then about 3 us per point beyond the waypoints (its geometry, the Taylor "
+        "terms, the step, the point looked ahead and the intervals tried from both ends); "
+        "the long segments need 7 and 13 points yes/no, 12 and 17 resolved to 0.5 px. "
+        "Around the call, ~12 us of Python (the interpolator's checked plan ~5 us, the "
+        "result, the certificate ~2 us). The jerk bound is the loosest part of the step: a "
+        "tighter one would shorten the resolved walks most."
     ),
     "cold": (
         "Profile: a fresh process spends its time importing Pinocchio, NumPy, SciPy and "
