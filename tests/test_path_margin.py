@@ -186,3 +186,27 @@ def test_the_kernel_call_and_bad_options() -> None:
         MotionCheckOptions(advancement="frames")
     with pytest.raises(InvalidInputError, match="fps"):
         motion_margin(checker, interp, wp, A465.limits, float("nan"))
+
+
+@pytest.mark.parametrize("tolerance", [0.5, 0.05, 0.01])
+@pytest.mark.parametrize("name", ["paper_experiment_1", "paper_experiment_2"])
+def test_long_walks_agree_with_the_twin(name: str, tolerance: float) -> None:
+    """Long motions resolved finely: dozens of points, so the kernel's cache of Taylor terms
+    (eight slots, round robin) evicts and refills many times; the twin has no cache."""
+    from visway.io.scenario import load_scenario
+    from visway.planning.planner import plan
+
+    task = load_scenario(name).task
+    wp = plan(task).waypoints
+    checker = task.checker()
+    ref = ReferenceBounds(task.robot, checker.camera, checker.points_in_base)
+    opts = MotionCheckOptions(tolerance_px=tolerance)
+    args = (task.interpolator(), wp, task.robot.limits, task.camera.fps)
+    kernel = motion_margin(checker, *args, opts)
+    twin = motion_margin(ref, *args, opts)
+    assert kernel.instants == twin.instants
+    assert kernel.instants >= (16 if tolerance < 0.5 else 10)
+    np.testing.assert_array_equal(kernel.segment_steps, twin.segment_steps)
+    np.testing.assert_allclose(kernel.segment_min_px, twin.segment_min_px, rtol=1e-9, atol=1e-7)
+    assert kernel.min_margin_px == pytest.approx(twin.min_margin_px, abs=1e-7)
+    assert kernel.checked_min_margin_px - kernel.min_margin_px <= tolerance + 1e-9
