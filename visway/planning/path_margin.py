@@ -99,7 +99,8 @@ def path_margin(
     if isinstance(plan, SequentialSegmentPlan):
         start, end, spans = plan.move_start, plan.move_end, durations
     else:  # straight lines: no rows (the kernel's convention)
-        start = end = _no_rows(wp.shape[1])
+        n = wp.shape[1]
+        start = end = _NO_ROWS[n] if n in _NO_ROWS else np.zeros((0, n))
         spans = _NO_SPANS
     refine = (options.tolerance_px, options.resolve_minimum, options.max_instants)
     out = None
@@ -130,19 +131,10 @@ def path_margin(
     )
 
 
-#: The kernel's "straight lines" arguments: no rows (zero-size, so nothing can change them;
-#: writable, so the kernel's compiled signature stays the one of fresh arrays).
+#: The kernel's "straight lines" arguments, made once: no rows (zero-size, so nothing can
+#: change them; writable, so the kernel's compiled signature stays the one of fresh arrays).
 _NO_SPANS = np.zeros(0)
-_NO_ROWS: dict[int, FloatArray] = {}
-
-
-def _no_rows(n: int) -> FloatArray:
-    """A (0, n) array, one per ``n``."""
-    rows = _NO_ROWS.get(n)
-    if rows is None:
-        rows = np.zeros((0, n))
-        _NO_ROWS[n] = rows
-    return rows
+_NO_ROWS: dict[int, FloatArray] = {n: np.zeros((0, n)) for n in range(1, 13)}
 
 
 def _line_time(
