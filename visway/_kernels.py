@@ -2310,7 +2310,7 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
     rest = xe - xa
     if path[1].shape[0] == 0:
         g = pts[a, 2 + n : frames_at]
-        if work[5].shape[0] > 0:  # a revolute chain: the Taylor step
+        if work[10].shape[1] > 0:  # a revolute chain: the Taylor step
             slot = _terms(pts, a, j, floor, -1, points, cam, path, work)
             h = _taylor_step(work[10][slot], g, work[11][slot], rest)
             if h >= rest:
@@ -2502,10 +2502,10 @@ def advance_margin(
         np.empty(n),
         np.empty(n),
         np.empty((P, 3)),
-        np.empty((P if revolute else 0, 20)),  # the Taylor bound: revolute chains
-        np.empty((n, 9)),
-        np.empty((P if revolute else 0, 20)),  # ... from the other end of an interval
-        np.empty((n, 9)),
+        np.empty((0, 20)),  # 5-8: unused here (the Taylor terms live in the cache, 10-13)
+        np.empty((0, 9)),
+        np.empty((0, 20)),
+        np.empty((0, 9)),
         np.empty((n, 6)),  # V_b, z_b'
         np.empty((TERM_SLOTS, P if revolute else 0, 20)),  # cached Taylor terms (_terms)
         np.empty((TERM_SLOTS, n, 9)),
