@@ -1772,8 +1772,8 @@ def _line_coefficients(g, waypoints, j, coupling, types, work):
 
 
 @njit(cache=CACHE, inline="always")
-def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay, joints):
-    """Per vertex (P, 20) into ``tay`` and per joint (n, 9) into ``joints``: the bound's terms.
+def _taylor_coefficients(frames, points, waypoints, j, work, raw, joints):
+    """The Taylor bound's floor-free terms: per vertex (P, 9) into ``raw``, per joint (n, 9).
 
     The Taylor bound from a point on segment ``j`` of a straight line (all joints
     revolute): a base-fixed vertex ``P`` is, in the camera frame, ``p(h) = R(h)^T (P -
@@ -1795,12 +1795,12 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
     B(h)`` (concave in the step) and at least ``alpha + beta h + kappa h^2 - gamma h^3
     C(h) / 3`` (``B``, ``C`` the bounds on ``|p''|`` and ``|p'''|``), stored per vertex as
     ``(alpha, beta, gamma, kappa)`` for the four borders and the near plane (``gamma = |l| /
-    2``, ``kappa = l . p''(0) / 2``); :func:`_taylor_step` solves them for the step.
+    2``, ``kappa = l . p''(0) / 2``) by :func:`_taylor_floor` from ``raw`` (``p``, ``p'(0)``,
+    ``p''(0) / 2``); :func:`_taylor_step` solves them for the step.
     """
     delta, shift, turn = work[0], work[1], work[2]
     n = delta.shape[0]
-    P = tay.shape[0]
-    fx, fy, cx, cy, width, height, margin, near = cam
+    P = raw.shape[0]
     vel = work[9]  # V_b (n, 3), then z_b' (n, 3)
     wx = 0.0  # w_{<b} = sum_{a<b} Δ_a z_a, the turn rate of the link before joint b
     wy = 0.0
@@ -1863,14 +1863,6 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
     spin = math.sqrt(sx * sx + sy * sy + sz * sz)  # |w|, the camera's turn rate here
     for b in range(n):
         joints[b, 8] = spin
-    kl = cx - margin - floor
-    kr = width - margin - floor - cx
-    kt = cy - margin - floor
-    kb = height - margin - floor - cy
-    gl = 0.5 * math.sqrt(fx * fx + kl * kl)
-    gr = 0.5 * math.sqrt(fx * fx + kr * kr)
-    gt = 0.5 * math.sqrt(fy * fy + kt * kt)
-    gb = 0.5 * math.sqrt(fy * fy + kb * kb)
     for v in range(P):
         dx = points[v, 0] - frames[9]
         dy = points[v, 1] - frames[10]
@@ -1901,12 +1893,44 @@ def _taylor_coefficients(frames, g, points, cam, waypoints, j, floor, work, tay,
             ax += vel[i, 1] * qz - vel[i, 2] * qy
             ay += vel[i, 2] * qx - vel[i, 0] * qz
             az += vel[i, 0] * qy - vel[i, 1] * qx
-        X1 = -(frames[0] * wx + frames[3] * wy + frames[6] * wz)
-        Y1 = -(frames[1] * wx + frames[4] * wy + frames[7] * wz)
-        Z1 = -(frames[2] * wx + frames[5] * wy + frames[8] * wz)
-        X2 = 0.5 * (frames[0] * ax + frames[3] * ay + frames[6] * az)
-        Y2 = 0.5 * (frames[1] * ax + frames[4] * ay + frames[7] * az)
-        Z2 = 0.5 * (frames[2] * ax + frames[5] * ay + frames[8] * az)
+        raw[v, 0] = X
+        raw[v, 1] = Y
+        raw[v, 2] = Z
+        raw[v, 3] = -(frames[0] * wx + frames[3] * wy + frames[6] * wz)
+        raw[v, 4] = -(frames[1] * wx + frames[4] * wy + frames[7] * wz)
+        raw[v, 5] = -(frames[2] * wx + frames[5] * wy + frames[8] * wz)
+        raw[v, 6] = 0.5 * (frames[0] * ax + frames[3] * ay + frames[6] * az)
+        raw[v, 7] = 0.5 * (frames[1] * ax + frames[4] * ay + frames[7] * az)
+        raw[v, 8] = 0.5 * (frames[2] * ax + frames[5] * ay + frames[8] * az)
+
+
+@njit(cache=CACHE, inline="always")
+def _taylor_floor(raw, cam, floor, tay):
+    """The terms (P, 20) of :func:`_taylor_coefficients` at ``floor`` into ``tay``, from ``raw``.
+
+    ``raw`` (P, 9) holds each vertex's ``p``, ``p'(0)`` and ``p''(0) / 2`` in the camera frame
+    (``X, Y, Z``, then the same for each derivative); only the border planes' normals ``l``
+    depend on the floor, so a point's terms at another floor cost this alone.
+    """
+    fx, fy, cx, cy, width, height, margin, near = cam
+    kl = cx - margin - floor
+    kr = width - margin - floor - cx
+    kt = cy - margin - floor
+    kb = height - margin - floor - cy
+    gl = 0.5 * math.sqrt(fx * fx + kl * kl)
+    gr = 0.5 * math.sqrt(fx * fx + kr * kr)
+    gt = 0.5 * math.sqrt(fy * fy + kt * kt)
+    gb = 0.5 * math.sqrt(fy * fy + kb * kb)
+    for v in range(raw.shape[0]):
+        X = raw[v, 0]
+        Y = raw[v, 1]
+        Z = raw[v, 2]
+        X1 = raw[v, 3]
+        Y1 = raw[v, 4]
+        Z1 = raw[v, 5]
+        X2 = raw[v, 6]
+        Y2 = raw[v, 7]
+        Z2 = raw[v, 8]
         tay[v, 0] = fx * X + kl * Z
         tay[v, 1] = fx * X1 + kl * Z1
         tay[v, 2] = gl
@@ -1937,17 +1961,27 @@ TERM_SLOTS = 8
 def _terms(pts, a, j, floor, keep, points, cam, path, work):
     """The cache slot holding point ``a``'s Taylor terms on segment ``j`` at ``floor``.
 
-    ``work[10]`` (S, P, 20) and ``work[11]`` (S, n, 9) hold what :func:`_taylor_coefficients`
-    computes, ``work[12]`` (S, 3) each slot's ``(a, j, floor)`` (``a = -1``: empty) and
-    ``work[13]`` the next slot to fill (round robin, passing over slot ``keep``: the other
-    end of an interval in use). A point's terms depend only on its frames, geometry, segment
-    and the floor, so a hit returns exactly what a computation would.
+    ``work[14]`` (S, P, 9) and ``work[11]`` (S, n, 9) hold what :func:`_taylor_coefficients`
+    computes, ``work[10]`` (S, P, 20) the terms at the slot's floor (:func:`_taylor_floor`),
+    ``work[12]`` (S, 3) each slot's ``(a, j, floor)`` (``a = -1``: empty) and ``work[13]``
+    the next slot to fill (round robin, passing over slot ``keep``: the other end of an
+    interval in use). A point's terms depend only on its frames, segment and the floor, and
+    only :func:`_taylor_floor` uses the floor: a point cached at another floor keeps its slot
+    and has that part alone computed again (the resolving walks lower the floor as they
+    find smaller margins). Either way the slot holds exactly what a computation would.
     """
     keys = work[12]
     S = keys.shape[0]
+    same = -1
     for s in range(S):
-        if keys[s, 0] == a and keys[s, 1] == j and keys[s, 2] == floor:
-            return s
+        if keys[s, 0] == a and keys[s, 1] == j:
+            if keys[s, 2] == floor:
+                return s
+            same = s
+    if same >= 0:
+        _taylor_floor(work[14][same], cam, floor, work[10][same])
+        keys[same, 2] = floor
+        return same
     s = work[13][0]
     if s == keep:
         s = (s + 1) % S
@@ -1955,18 +1989,8 @@ def _terms(pts, a, j, floor, keep, points, cam, path, work):
     n = path[0].shape[1]
     frames_at = pts.shape[1] - 12 - 6 * n
     _travel(path[0][j], path[0][j + 1], path[4], work[0], work[1], work[2])
-    _taylor_coefficients(
-        pts[a, frames_at:],
-        pts[a, 2 + n : frames_at],
-        points,
-        cam,
-        path[0],
-        j,
-        floor,
-        work,
-        work[10][s],
-        work[11][s],
-    )
+    _taylor_coefficients(pts[a, frames_at:], points, path[0], j, work, work[14][s], work[11][s])
+    _taylor_floor(work[14][s], cam, floor, work[10][s])
     keys[s, 0] = a
     keys[s, 1] = j
     keys[s, 2] = floor
@@ -2264,7 +2288,9 @@ def taylor_step(chain, points, cam, coupling, waypoints, x, floor, rest):
         np.empty((n, 6)),
     )
     _travel(waypoints[0], waypoints[1], coupling, work[0], work[1], work[2])
-    _taylor_coefficients(row[G:], row[:G], points, cam, waypoints, 0, floor, work, tay, joints)
+    raw = np.empty((P, 9))
+    _taylor_coefficients(row[G:], points, waypoints, 0, work, raw, joints)
+    _taylor_floor(raw, cam, floor, tay)
     return _taylor_step(tay, row[:G], joints, rest)
 
 
@@ -2511,6 +2537,7 @@ def advance_margin(
         np.empty((TERM_SLOTS, n, 9)),
         np.full((TERM_SLOTS, 3), -1.0),
         np.zeros(1, dtype=np.int64),
+        np.empty((TERM_SLOTS, P if revolute else 0, 9)),  # their floor-free part (_terms)
     )
     second = revolute and move_start.shape[0] == 0
     path = (waypoints, move_start, move_end, types, coupling, near)
