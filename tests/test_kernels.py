@@ -201,3 +201,42 @@ def test_ibvs_kernel_step_matches_reference_step(
     )
     expected = ibvs_reference_step(ROBOT, checker.points_in_base, target_xy, q0, opts)
     np.testing.assert_allclose(path[1], expected, atol=1e-10)
+
+
+_DURATION_VALUES = st.one_of(
+    st.floats(-10.0, 10.0, allow_nan=False),
+    st.sampled_from([0.0, -0.0, np.inf, -np.inf, np.nan, 1e308, -1e308]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    rows=st.integers(1, 6),
+    dof=st.integers(1, 7),
+    values=st.lists(_DURATION_VALUES, min_size=42, max_size=42),
+    speeds=st.lists(st.floats(1e-3, 10.0), min_size=7, max_size=7),
+)
+def test_joint_linear_durations_kernel_matches_numpy(
+    rows: int, dof: int, values: list[float], speeds: list[float]
+) -> None:
+    """The kernel times every segment as the NumPy twin does, NaN and infinities included."""
+    from visway.kinematics.limits import JointLimits
+    from visway.trajectory.joint_linear import (
+        joint_linear_durations,
+        joint_linear_durations_reference,
+    )
+
+    wp = np.array(values[: rows * dof]).reshape(rows, dof)
+    limits = JointLimits(
+        lower=np.full(dof, -np.pi),
+        upper=np.full(dof, np.pi),
+        velocity=speeds[:dof],
+        acceleration=np.ones(dof),
+    )
+    with np.errstate(invalid="ignore", over="ignore"):
+        want = joint_linear_durations_reference(wp, limits)
+    got = joint_linear_durations(wp, limits)
+    assert got.shape == want.shape == (rows - 1,)
+    np.testing.assert_array_equal(got, want)  # NaN where NaN
+    if rows > 1 and np.isfinite(wp).all():
+        assert not np.isnan(got).any()

@@ -2956,6 +2956,29 @@ def servo_qp_terms(L, J, e, m, q, lower, upper, safety, sign_f, settings):
     return LJ, H, f, lo, hi, grad, slack, near_m
 
 
+# --------------------------------------------------------------------------- joint-linear timing
+@njit(cache=CACHE, error_model="numpy")
+def joint_linear_durations(waypoints, velocity):
+    """Each segment's duration [s] (M - 1,) at the slowest joint's full speed.
+
+    ``max_i |q[j + 1, i] - q[j, i]| / v_i`` for waypoints (M, n) [rad] and velocity limits
+    (n,) [rad/s], NaN wherever NumPy's ``max`` gives NaN (a NaN anywhere in the row). Twin of
+    :func:`visway.trajectory.joint_linear.joint_linear_durations_reference`: the interpolator
+    and every certificate of a joint-linear motion time it, and NumPy's five array operations
+    cost about 2 us on a short plan.
+    """
+    M, n = waypoints.shape
+    out = np.empty(max(M - 1, 0))
+    for j in range(M - 1):
+        m = abs(waypoints[j + 1, 0] - waypoints[j, 0]) / velocity[0]
+        for i in range(1, n):
+            d = abs(waypoints[j + 1, i] - waypoints[j, i]) / velocity[i]
+            if (d > m or d != d) and m == m:  # a NaN is kept
+                m = d
+        out[j] = m
+    return out
+
+
 # --------------------------------------------------------------------------- Cartesian lines
 # IK tracking of a flange line (visway.trajectory.cartesian_kernel) for the A465's closed form:
 # position on the line, rotation by slerp, every IK solution, the one closest to the tracked

@@ -224,6 +224,7 @@ def advance_margin(
 ) -> tuple[FloatArray, IntArray, BoolArray, float, float, int, float, int, bool]:
     """Per segment min bound, steps, complete; checked min, established, worst, points, complete."""
 
+def joint_linear_durations(waypoints: FloatArray, velocity: FloatArray) -> FloatArray: ...
 def edge_min_margin(
     chain: Chain | ChainTuple,
     qa: FloatArray,

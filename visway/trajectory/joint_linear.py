@@ -6,23 +6,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from visway import _kernels
 from visway.kinematics.limits import JointLimits
 from visway.trajectory.base import FloatArray, PiecewiseInterpolator
 
-__all__ = ["JointLinearInterpolator", "LinearSegmentPlan", "joint_linear_durations"]
+__all__ = [
+    "JointLinearInterpolator",
+    "LinearSegmentPlan",
+    "joint_linear_durations",
+    "joint_linear_durations_reference",
+]
 
 
 def joint_linear_durations(waypoints: FloatArray, limits: JointLimits) -> FloatArray:
     """Duration [s] of each segment at the slowest joint's full speed.
 
+    One kernel call (``_kernels.joint_linear_durations``);
+    :func:`joint_linear_durations_reference` is its NumPy twin.
+
     Args:
-        waypoints: Joint waypoints [rad], shape (M, n).
+        waypoints: Joint waypoints [rad], shape (M, n), n >= 1.
         limits: Joint limits; ``velocity`` (n,) [rad/s] is used.
 
     Returns:
         ``max_i |q[j+1, i] - q[j, i]| / vmax_i`` per segment, shape (M - 1,).
     """
-    dq = np.abs(waypoints[1:] - waypoints[:-1])  # np.diff, without its per-call overhead
+    return _kernels.joint_linear_durations(np.asarray(waypoints, dtype=np.float64), limits.velocity)
+
+
+def joint_linear_durations_reference(waypoints: FloatArray, limits: JointLimits) -> FloatArray:
+    """The plain NumPy twin of :func:`joint_linear_durations` (the same values, NaN included)."""
+    dq = np.abs(waypoints[1:] - waypoints[:-1])
     out: FloatArray = (dq / limits.velocity).max(axis=1)
     return out
 
