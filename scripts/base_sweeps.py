@@ -33,25 +33,16 @@ import math
 from pathlib import Path
 
 import numpy as np
+from random_tasks import INTERPOLATIONS, ROBOT  # the same task stream (scripts/ on the path)
 
 from visway.errors import NoVisiblePlanError, VisWayError
 from visway.geometry import inverse
-from visway.kinematics.robot import Robot
 from visway.planning.planner import plan
 from visway.planning.task import Task
 from visway.testing import random_task
 from visway.typing import FloatArray
 from visway.vision.visibility import VisibilityChecker
 
-ROBOT = Robot.a465()
-INTERPOLATIONS = [
-    "joint_linear",
-    "lspb",
-    "quintic",
-    "hermite",
-    "joint_sequential",
-    "cartesian_linear",
-]
 STEP_DEG = 0.5
 
 
