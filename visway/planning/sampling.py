@@ -50,7 +50,10 @@ class SamplingOptions:
         rrt_range_rad: RRT-Connect's extension step [rad].
         optimise_time_s: Longest time spent moving the waypoints of a plan that needed more
             than ``optimise_above`` of them, to find one with fewer
-            (:mod:`visway.planning.refine`) [s]; 0 turns it off.
+            (:mod:`visway.planning.refine`) [s], and never past the planner's time budget;
+            0 turns it off. The default is the default budget: the optimiser stops by itself
+            when its descents fail (within about a second for a plan it cannot shorten), so
+            the time goes to the long plans it keeps shortening.
         optimise_above: Plans with more inserted waypoints than this are optimised.
     """
 
@@ -59,7 +62,7 @@ class SamplingOptions:
     view_steps: int = 9
     roadmap_nodes: int = 60
     rrt_range_rad: float = 0.5
-    optimise_time_s: float = 0.5
+    optimise_time_s: float = 2.0
     optimise_above: int = 2
 
     def __post_init__(self) -> None:
