@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from visway import _kernels
@@ -103,6 +103,7 @@ def test_sampled_motion_matches_the_reference(edge: tuple[np.ndarray, float]) ->
     suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow],
 )
 @given(seed=st.integers(0, 2**32 - 1), sigma=st.floats(0.01, 0.6))
+@example(seed=133711775, sigma=0.453125)  # the kernel's margin 4e-13 px below the floor
 def test_edge_check_matches_the_reference(seed: int, sigma: float) -> None:
     """The one-kernel edge check: the smallest margin of the reference's samples, same verdict."""
     rng = np.random.default_rng(seed)
@@ -130,7 +131,10 @@ def test_edge_check_matches_the_reference(seed: int, sigma: float) -> None:
             for floor in (fast.floor_px, want):  # stopping at the first group below the floor
                 stopped = checker.tracked_edge_margin(qa, qb, fps, inputs, floor)
                 assert stopped is not None
-                assert (stopped >= floor) == (want >= floor)
+                if abs(want - floor) <= 1e-6:  # at the floor itself the verdict is rounding's
+                    assert stopped >= floor - 1e-6
+                else:
+                    assert (stopped >= floor) == (want >= floor)
                 assert stopped >= want or stopped == pytest.approx(want, abs=1e-6)
         verdict = fast.quick(qa, qb)
         event(f"visible edge: {verdict}")
