@@ -33,6 +33,7 @@ from visway.trajectory import (
     Trajectory,
     make_interpolator,
 )
+from visway.trajectory.base import PiecewiseInterpolator
 
 JOINT_NAMES = tuple(n for n in INTERPOLATION_NAMES if n != "cartesian_linear")
 STRAIGHT = ("joint_linear", "lspb", "quintic")
@@ -656,3 +657,34 @@ def test_trajectory_validation() -> None:
         traj([0.0, 0.5], [[0.0], [np.nan]], [0, 1])
     with pytest.raises(ValueError):
         good.q[0, 0] = 2.0
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    name=st.sampled_from(JOINT_NAMES),
+    rows=st.integers(2, 5),
+    where=st.integers(0, 29),
+    bad=st.sampled_from([math.nan, math.inf, -math.inf]),
+    twice=st.booleans(),
+    values=st.lists(finite, min_size=30, max_size=30),
+)
+def test_checked_plan_rejects_non_finite_waypoints(
+    name: str, rows: int, where: int, bad: float, twice: bool, values: list[float]
+) -> None:
+    """A non-finite joint anywhere (even the same one in two rows) is named, on every path.
+
+    ``joint_linear``'s fast path does not sum the waypoints (its durations flag them): it
+    must still end in the same error as the full checks.
+    """
+    wp = np.array(values[: rows * 6]).reshape(rows, 6)
+    r, c = divmod(where % (rows * 6), 6)
+    wp[r, c] = bad
+    if twice:
+        wp[(r + 1) % rows, c] = bad
+    interp = make_interpolator(name)
+    assert isinstance(interp, PiecewiseInterpolator)
+    with pytest.raises(InvalidInputError, match="finite"):
+        interp.checked_plan(wp, LIMITS)
+    wp[np.isnan(wp) | np.isinf(wp)] = 0.5
+    got, _plan, durations = interp.checked_plan(wp, LIMITS)
+    assert got is wp and np.all(np.isfinite(durations))

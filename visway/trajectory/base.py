@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from numbers import Real
-from typing import Protocol, runtime_checkable
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -229,6 +229,10 @@ class PiecewiseInterpolator(ABC):
     """
 
     name: str
+    #: :meth:`plan` takes non-finite waypoints without raising and then gives a non-finite
+    #: duration, so the fast path of :meth:`checked_plan` need not sum the waypoints (the
+    #: durations' check sends such waypoints to the full checks, which name the error).
+    _durations_flag_non_finite: ClassVar[bool] = False
 
     @abstractmethod
     def plan(self, waypoints: FloatArray, limits: JointLimits) -> SegmentPlan:
@@ -267,8 +271,9 @@ class PiecewiseInterpolator(ABC):
 
         The checks of :meth:`sample`, without sampling. A float64 (M, n) array whose sum and
         durations' sum are finite, with durations ``>= 0``, passes them all (one reduction
-        each, no copy: a per-motion cost of the certificate); anything else goes through
-        them one by one, with their errors.
+        each, no copy: a per-motion cost of the certificate; no sum of the waypoints where
+        their durations already flag a non-finite one); anything else goes through them one
+        by one, with their errors.
 
         Raises:
             ShapeError: Waypoints of the wrong shape.
@@ -283,7 +288,7 @@ class PiecewiseInterpolator(ABC):
             and wp.shape[0] >= 2
             and isinstance(limits, JointLimits)
             and wp.shape[1] == limits.dof
-            and math.isfinite(float(wp.sum()))
+            and (self._durations_flag_non_finite or math.isfinite(float(wp.sum())))
         ):
             plan = self.plan(wp, limits)
             durations = np.asarray(plan.durations, dtype=np.float64)

@@ -75,6 +75,9 @@ class JointLinearInterpolator(PiecewiseInterpolator):
     """
 
     name = "joint_linear"
+    # max_i |dq_i| / v_i: every row starts or ends a segment, an infinite or NaN joint makes
+    # that segment's |dq_i| infinite or NaN, and the durations kernel keeps a NaN
+    _durations_flag_non_finite = True
 
     def plan(self, waypoints: FloatArray, limits: JointLimits) -> LinearSegmentPlan:
         """Constant-velocity straight segments; see :class:`LinearSegmentPlan`."""
