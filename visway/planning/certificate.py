@@ -140,15 +140,15 @@ class Certificate(NamedTuple):
         }
 
 
-def _failed(bound: bool, value: float, complete: bool) -> str | None:
-    """Why a segment is not certified (its proven margin and whether it ran to the end)."""
-    if not bound:
+def _failed(margin: MotionMargin, j: int) -> str | None:
+    if margin.method != "bound":
         return "sampled_only"
+    value = float(margin.segment_min_px[j])
     if value == -math.inf:
         return "near_plane"
     if not value >= 0.0:
         return "image_border"
-    if not complete:
+    if not bool(margin.segment_complete[j]):
         return "instant_limit"
     return None
 
@@ -164,19 +164,11 @@ def certificate_from(
         uncertainty: The set's reduction the margin was established under, or None.
     """
     segments = []
-    bound = margin.method == "bound"
-    certified = margin.complete
-    rows = zip(  # Python floats, ints and bools: one conversion per array
-        margin.segment_min_px.tolist(),
-        margin.segment_steps.tolist(),
-        margin.segment_complete.tolist(),
-        strict=True,
-    )
-    for j, (value, steps, done) in enumerate(rows):
-        failed = _failed(bound, float(value), bool(done))
-        certified = certified and failed is None
-        segments.append(SegmentCertificate(j, failed is None, float(value), int(steps), failed))
-    certified = bool(segments) and certified
+    steps = margin.segment_steps.tolist()
+    for j, value in enumerate(margin.segment_min_px.tolist()):
+        failed = _failed(margin, j)
+        segments.append(SegmentCertificate(j, failed is None, float(value), int(steps[j]), failed))
+    certified = bool(segments) and all(s.certified for s in segments) and margin.complete
     if margin.method != "bound":
         level = "sampled"
     elif not certified:
