@@ -56,7 +56,7 @@ PROFILE_NOTES = {
         "frames), then about 3 us per point beyond the waypoints (its geometry, the Taylor "
         "terms, the step, the point looked ahead and the intervals tried from both ends); "
         "the long segments need 7 and 13 points yes/no, 12 and 17 resolved to 0.5 px. "
-        "Around the call, ~10 us of Python (the interpolator's checked plan ~3.4 us, "
+        "Around the call, ~9 us of Python (the interpolator's checked plan ~2.3 us, "
         "Numba's dispatch ~1 us, the result, the certificate ~2 us). The jerk bound is the "
         "loosest part of the step: a tighter one would shorten the resolved walks most."
     ),
