@@ -240,3 +240,15 @@ def test_joint_linear_durations_kernel_matches_numpy(
     np.testing.assert_array_equal(got, want)  # NaN where NaN
     if rows > 1 and np.isfinite(wp).all():
         assert not np.isnan(got).any()
+
+
+@pytest.mark.parametrize("shape", [(3,), (2, 5), (2, 7), (2, 3, 6)])
+def test_joint_linear_durations_rejects_a_wrong_shape(shape: tuple[int, ...]) -> None:
+    """The kernel reads every joint of every row: a shape that does not match is an error."""
+    from visway.errors import ShapeError
+    from visway.trajectory.joint_linear import joint_linear_durations
+
+    limits = Robot.a465().limits
+    with pytest.raises(ShapeError) as err:
+        joint_linear_durations(np.zeros(shape), limits)
+    assert err.value.received == shape

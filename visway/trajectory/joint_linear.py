@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from visway import _kernels
+from visway.errors import ShapeError
 from visway.kinematics.limits import JointLimits
 from visway.trajectory.base import FloatArray, PiecewiseInterpolator
 
@@ -30,8 +31,20 @@ def joint_linear_durations(waypoints: FloatArray, limits: JointLimits) -> FloatA
 
     Returns:
         ``max_i |q[j+1, i] - q[j, i]| / vmax_i`` per segment, shape (M - 1,).
+
+    Raises:
+        ShapeError: ``waypoints`` is not (M, n) with ``n = limits.dof >= 1`` (the kernel
+            reads every joint of every row).
     """
-    return _kernels.joint_linear_durations(np.asarray(waypoints, dtype=np.float64), limits.velocity)
+    wp = np.asarray(waypoints, dtype=np.float64)
+    n = limits.velocity.shape[0]
+    if wp.ndim != 2 or wp.shape[1] != n or n == 0:
+        raise ShapeError(
+            f"waypoints must have shape (M, {n}) with at least one joint, got {wp.shape}",
+            received=wp.shape,
+            expected=f"(M, {n}), {n} >= 1",
+        )
+    return _kernels.joint_linear_durations(wp, limits.velocity)
 
 
 def joint_linear_durations_reference(waypoints: FloatArray, limits: JointLimits) -> FloatArray:
