@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import daqp
 import numpy as np
@@ -397,13 +397,24 @@ def run_constrained_ibvs(
     # smallest singular value of each camera Jacobian, from its (6, 6) or (n, n) Gram matrix
     jac = jacobians[: k + 1]
     gram = jac @ jac.transpose(0, 2, 1) if servo.n >= 6 else jac.transpose(0, 2, 1) @ jac
-    sig = np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[:, 0], 0.0))
-    arrays = tuple(
-        a[:end].copy()
-        for a, end in zip((path, rms, sig, margin, relax), (k + 1,) * 4 + (k,), strict=True)
-    )
-    for arr in arrays:
-        arr.setflags(write=False)
+    sig: FloatArray = np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[:, 0], 0.0))
     return ConstrainedIbvsResult(
-        IBVS_OUTCOMES[status], k, arrays[0], arrays[1], arrays[2], "qp", arrays[3], arrays[4]
+        IBVS_OUTCOMES[status],
+        k,
+        _frozen(path, k + 1),
+        _frozen(rms, k + 1),
+        _frozen(sig, k + 1),
+        "qp",
+        _frozen(margin, k + 1),
+        _frozen(relax, k),
     )
+
+
+_Array = TypeVar("_Array", FloatArray, IntArray)
+
+
+def _frozen(a: _Array, end: int) -> _Array:
+    """A read-only copy of ``a[:end]``."""
+    out: _Array = a[:end].copy()
+    out.setflags(write=False)
+    return out

@@ -26,7 +26,7 @@ from visway.errors import InterpolationError, VisWayError
 from visway.kinematics.limits import JointLimits
 from visway.planning.motion_check import MotionCheckOptions, MotionMargin, motion_margin
 from visway.trajectory import CartesianLinearInterpolator, Interpolator, JointSequentialInterpolator
-from visway.typing import FloatArray, IntArray
+from visway.typing import BoolArray, FloatArray, IntArray
 from visway.vision.visibility import VisibilityChecker
 
 __all__ = ["EdgeChecker"]
@@ -83,7 +83,7 @@ class EdgeChecker:
         return None if self._order is None else np.array(self._order, dtype=np.int64)
 
     # ------------------------------------------------------------------ states
-    def states_ok(self, q: FloatArray) -> FloatArray:
+    def states_ok(self, q: FloatArray) -> BoolArray:
         """Which states (K, n) are within the limits and see the target with the floor margin.
 
         Returns:
