@@ -27,9 +27,13 @@ def _edges(task: Task) -> EdgeChecker:
 @pytest.fixture(scope="module")
 def frozen() -> tuple[Task, np.ndarray]:
     task = load_scenario(FROZEN).task
-    # the plan without any waypoint optimisation (budget far above what the task needs)
+    # the plan without any waypoint optimisation (budget far above what the task needs) and
+    # without the joint-by-joint rounds (which find a sparser plan: see the last test)
     off = plan(
-        task, PlannerOptions(time_budget_s=60.0, sampling=SamplingOptions(optimise_time_s=0.0))
+        task,
+        PlannerOptions(
+            time_budget_s=60.0, sampling=SamplingOptions(optimise_time_s=0.0, rounds_depth=0)
+        ),
     )
     return task, off.waypoints
 
@@ -53,7 +57,10 @@ def test_elimination_brings_a_long_joint_sequential_plan_down(
 def test_the_planner_uses_elimination_and_reports_it(frozen: tuple[Task, np.ndarray]) -> None:
     task, waypoints = frozen
     on = plan(
-        task, PlannerOptions(time_budget_s=60.0, sampling=SamplingOptions(optimise_time_s=30.0))
+        task,
+        PlannerOptions(
+            time_budget_s=60.0, sampling=SamplingOptions(optimise_time_s=30.0, rounds_depth=0)
+        ),
     )
     assert on.waypoint_count - 2 <= 5
     assert on.extra["optimised_from"] == waypoints.shape[0] - 2
@@ -90,3 +97,14 @@ def test_removals_batch_half_of_the_non_neighbouring_best_then_singles() -> None
     assert trials[0] == [3, 1, 6]  # 4, 2 and 5 neighbour a chosen one; half of 6 is 3
     assert trials[1:] == [[3], [4], [1], [6], [2], [5]]
     assert _removals(scores[:3], 3) == [[3], [4], [1]]
+
+
+def test_the_joint_by_joint_rounds_beat_elimination_on_it(frozen: tuple[Task, np.ndarray]) -> None:
+    """With the defaults, the search for a sparser plan than the IBVS one finds rounds."""
+    task, waypoints = frozen
+    result = plan(task, PlannerOptions(time_budget_s=60.0))
+    assert result.strategy == "sampling" and result.extra["search"] == "joint_rounds"
+    assert waypoints.shape[0] - 2 >= 10
+    assert result.waypoint_count - 2 <= 3  # measured: 2
+    assert result.margin is not None and result.margin.visible and result.margin.proven
+    assert recheck(task, result.waypoints)

@@ -299,7 +299,9 @@ def _sparser(
     Within the budget; whichever plan has fewer waypoints is kept.
     """
     try:
-        other = sampling_plan(task, candidates, edges, options, deadline, rrt=False)
+        other = sampling_plan(
+            task, candidates, edges, options, deadline, rrt=False, fewer_than=result.waypoint_count
+        )
     except NoVisiblePlanError:
         return result, name
     if other.waypoint_count < result.waypoint_count:

@@ -32,6 +32,7 @@ from visway._checks import integer_at_least, number_in_range
 from visway.errors import VisWayError
 from visway.geometry import inverse, slerp_rotation
 from visway.planning.edges import EdgeChecker
+from visway.planning.rounds import rounds_search
 from visway.planning.task import Task
 from visway.typing import FloatArray
 
@@ -55,6 +56,10 @@ class SamplingOptions:
             when its descents fail (within about a second for a plan it cannot shorten), so
             the time goes to the long plans it keeps shortening.
         optimise_above: Plans with more inserted waypoints than this are optimised.
+        rounds_width: States per layer of each tree of the joint-by-joint rounds search
+            (:mod:`visway.planning.rounds`; ``joint_sequential`` only).
+        rounds_depth: Rounds from the root of each of those trees (so at most
+            ``2 * rounds_depth`` inserted waypoints); 0 turns the search off.
     """
 
     gaussian_samples: int = 60
@@ -64,6 +69,8 @@ class SamplingOptions:
     rrt_range_rad: float = 0.5
     optimise_time_s: float = 2.0
     optimise_above: int = 2
+    rounds_width: int = 40
+    rounds_depth: int = 3
 
     def __post_init__(self) -> None:
         integer_at_least(self.gaussian_samples, 0, "gaussian_samples")
@@ -73,6 +80,8 @@ class SamplingOptions:
         number_in_range(self.rrt_range_rad, 1e-3, 10.0, "rrt_range_rad", "rad")
         number_in_range(self.optimise_time_s, 0.0, 3600.0, "optimise_time_s", "s")
         integer_at_least(self.optimise_above, 0, "optimise_above")
+        integer_at_least(self.rounds_width, 1, "rounds_width")
+        integer_at_least(self.rounds_depth, 0, "rounds_depth")
 
 
 class SearchResult(NamedTuple):
@@ -82,7 +91,8 @@ class SearchResult(NamedTuple):
         path: (K, n) states from the start to a goal solution [rad] whose motion was proven
             visible, or None.
         goal: Index (into the goals given) of the goal reached, or None.
-        method: ``informed_waypoint``, ``informed_roadmap``, ``rrt_connect`` or ``none``.
+        method: ``informed_waypoint``, ``informed_roadmap``, ``joint_rounds``,
+            ``rrt_connect`` (``rrt_connect_unproven`` before its shortening) or ``none``.
         detail: What was tried (counts), for reports.
     """
 
@@ -256,6 +266,12 @@ def _rrt_connect(
     return path, goal
 
 
+def _halfway(deadline: float) -> float:
+    """The ``time.perf_counter()`` value halfway from now to ``deadline``."""
+    now = time.perf_counter()
+    return now + 0.5 * max(deadline - now, 0.0)
+
+
 def sampling_search(
     task: Task,
     goals: FloatArray,
@@ -264,6 +280,7 @@ def sampling_search(
     seed: int,
     options: SamplingOptions | None = None,
     rrt: bool = True,
+    fewer_than: int | None = None,
 ) -> SearchResult:
     """Search for a visible motion from the start to any of ``goals``.
 
@@ -276,6 +293,8 @@ def sampling_search(
             unless the deadline cuts a run short.
         options: Search settings.
         rrt: Run RRT-Connect when the informed candidates fail (False: informed only).
+        fewer_than: Only a path with fewer waypoints than this is of use (the joint-by-joint
+            rounds look for no longer one).
 
     Returns:
         The result; ``path`` is None when nothing was found in time.
@@ -301,6 +320,17 @@ def sampling_search(
     found = _roadmap(q0, goals, cands[order[: opts.roadmap_nodes]], edges, deadline)
     if found is not None:
         return SearchResult(found[0], found[1], "informed_roadmap", detail)
+    if edges.sequential_order is not None and opts.rounds_depth > 0:
+        # half of what is left: RRT-Connect (or, looking for a sparser plan, the waypoint
+        # optimiser of the plan in hand) still runs
+        stop = _halfway(deadline)
+        most = None if fewer_than is None else fewer_than - 3
+        rounds = rounds_search(
+            q0, goals, edges, stop, seed, opts.rounds_width, opts.rounds_depth, most
+        )
+        if rounds is not None:
+            return SearchResult(rounds[0], rounds[1], "joint_rounds", detail)
+        detail += "; joint-by-joint rounds found no path"
     if not rrt:
         return SearchResult(None, None, "none", detail + "; RRT-Connect not run")
     found = _rrt_connect(q0, goals, edges, deadline, seed, opts.rrt_range_rad)

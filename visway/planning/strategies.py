@@ -234,11 +234,13 @@ def sampling_plan(
     options: PlannerOptions,
     deadline: float,
     rrt: bool = True,
+    fewer_than: int | None = None,
 ) -> Plan:
     """The joint-space search towards every in-limit IK solution of the goal at once.
 
-    ``rrt=False`` runs the informed candidates only (the planner uses it to look for a
-    sparser plan than an IBVS strategy found).
+    ``rrt=False`` runs the informed candidates (and a joint-by-joint controller's rounds)
+    only: the planner uses it to look for a sparser plan than an IBVS strategy found, with
+    fewer waypoints than ``fewer_than``.
     """
     goals = [c for c in candidates if c.within_limits]
     if not goals:
@@ -248,7 +250,14 @@ def sampling_plan(
             expected="an in-limit goal",
         )
     found = sampling_search(
-        task, np.stack([c.q for c in goals]), edges, deadline, options.seed, options.sampling, rrt
+        task,
+        np.stack([c.q for c in goals]),
+        edges,
+        deadline,
+        options.seed,
+        options.sampling,
+        rrt,
+        fewer_than,
     )
     if found.path is None or found.goal is None:
         raise NoVisiblePlanError(

@@ -1,0 +1,129 @@
+"""Rounds of single-joint moves (issue 12): the search for joint-by-joint controllers."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from visway.errors import InvalidInputError, NoVisiblePlanError
+from visway.io.plan_check import check_plan
+from visway.io.plan_file import load_plan_file, write_plan
+from visway.io.scenario import load_scenario
+from visway.planning.edges import EdgeChecker
+from visway.planning.options import PlannerOptions
+from visway.planning.planner import plan
+from visway.planning.rounds import joint_window, rounds_search
+from visway.planning.sampling import SamplingOptions
+from visway.planning.task import Task
+from visway.typing import FloatArray
+
+SCENARIO = Path(__file__).resolve().parent / "scenarios" / "rounds_joint_sequential.toml"
+
+
+@pytest.fixture(scope="module")
+def task() -> Task:
+    return load_scenario(SCENARIO).task
+
+
+def _edges(task: Task) -> EdgeChecker:
+    return EdgeChecker(task.checker(), task.interpolator(), task.robot.limits, task.camera.fps)
+
+
+def _goals(task: Task) -> FloatArray:
+    lim = task.robot.limits
+    sols = task.robot.ik_solutions(task.pose_chain().flange_in_base_desired)
+    return np.array([g for g in sols if lim.within(g[None])])
+
+
+def _window_reference(edges: EdgeChecker, q: FloatArray, joint: int) -> tuple[float, float]:
+    """The window by walking the grid one value at a time (plain loop, states_ok)."""
+    step = edges.step_rad
+    ends = []
+    for sign in (-1.0, 1.0):
+        k = 0
+        while True:
+            trial = q.copy()
+            trial[joint] = q[joint] + sign * (k + 1) * step
+            if not edges.state_ok(trial):
+                break
+            k += 1
+        ends.append(q[joint] + sign * k * step)
+    return ends[0], ends[1]
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(0, 5))
+def test_joint_window_matches_a_plain_walk_of_the_grid(seed: int, joint: int) -> None:
+    task = load_scenario(SCENARIO).task
+    edges = _edges(task)
+    rng = np.random.default_rng(seed)
+    goals = _goals(task)
+    # states near the start, the goal and between them: inside the limits, mostly in view
+    base = [task.q_initial, *goals]
+    q = base[seed % len(base)] + rng.normal(0.0, 0.05, task.robot.dof)
+    q = np.clip(q, task.robot.limits.lower, task.robot.limits.upper)
+    low, high = joint_window(edges, q, joint)
+    ref_low, ref_high = _window_reference(edges, q, joint)
+    assert math.isclose(low, ref_low, abs_tol=1e-12)
+    assert math.isclose(high, ref_high, abs_tol=1e-12)
+    assert low <= q[joint] <= high
+
+
+def test_rounds_find_a_proven_path_that_the_other_searches_miss(task: Task) -> None:
+    edges = _edges(task)
+    goals = _goals(task)
+    found = rounds_search(task.q_initial, goals, edges, time.perf_counter() + 60.0, seed=0)
+    assert found is not None
+    path, goal = found
+    np.testing.assert_array_equal(path[0], task.q_initial)
+    np.testing.assert_array_equal(path[-1], goals[goal])
+    assert 3 <= path.shape[0] <= 2 + 2 * SamplingOptions().rounds_depth
+    assert edges.proven_ok(path)
+    again = rounds_search(task.q_initial, goals, edges, time.perf_counter() + 60.0, seed=0)
+    assert again is not None
+    np.testing.assert_array_equal(again[0], path)  # deterministic for a seed
+
+
+def test_rounds_respect_a_cap_on_inserted_waypoints(task: Task) -> None:
+    edges = _edges(task)
+    goals = _goals(task)
+    deadline = time.perf_counter() + 60.0
+    assert rounds_search(task.q_initial, goals, edges, deadline, 0, most_inserted=0) is None
+    found = rounds_search(task.q_initial, goals, edges, deadline, 0, most_inserted=2)
+    assert found is None or found[0].shape[0] <= 4
+
+
+def test_rounds_do_nothing_for_a_controller_that_moves_all_joints(task: Task) -> None:
+    straight = replace(task, interpolation="joint_linear")
+    edges = _edges(straight)
+    assert rounds_search(task.q_initial, _goals(task), edges, time.perf_counter() + 5, 0) is None
+
+
+def test_the_planner_plans_the_task_through_the_rounds(task: Task, tmp_path: Path) -> None:
+    without = PlannerOptions(time_budget_s=4.0, sampling=SamplingOptions(rounds_depth=0))
+    with pytest.raises(NoVisiblePlanError) as info:
+        plan(task, without)
+    assert info.value.reason == "sampling_exhausted"
+    result = plan(task, PlannerOptions(time_budget_s=20.0))
+    assert result.strategy == "sampling"
+    assert result.extra["search"] == "joint_rounds"
+    assert result.margin is not None and result.margin.visible
+    assert result.verification is not None and result.verification.passed
+    doc = load_plan_file(write_plan(tmp_path / "plan.json", result, task))
+    assert check_plan(doc).passed
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("rounds_width", 0), ("rounds_depth", -1), ("rounds_width", 2.5)]
+)
+def test_bad_rounds_settings_are_typed_errors(field: str, value: object) -> None:
+    with pytest.raises(InvalidInputError) as info:
+        SamplingOptions(**{field: value})  # type: ignore[arg-type]
+    assert field in str(info.value)
