@@ -127,3 +127,21 @@ def test_bad_rounds_settings_are_typed_errors(field: str, value: object) -> None
     with pytest.raises(InvalidInputError) as info:
         SamplingOptions(**{field: value})  # type: ignore[arg-type]
     assert field in str(info.value)
+
+
+@pytest.mark.parametrize("name", ["ur5_scenario", "panda_scenario"])
+def test_the_example_arms_joint_by_joint_are_planned_through_the_rounds(name: str) -> None:
+    """Not only the A465: UR5 and Panda (7 joints) with a joint-by-joint controller.
+
+    Informed candidates off; without the rounds, RRT-Connect found nothing in 10 s for either
+    (measured).
+    """
+    pytest.importorskip("example_robot_data")
+    example = Path(__file__).resolve().parents[1] / "examples" / f"{name}.toml"
+    task = replace(load_scenario(example).task, interpolation="joint_sequential")
+    informed_off = SamplingOptions(gaussian_samples=0, view_steps=0)
+    options = PlannerOptions(strategies=("direct", "sampling"), sampling=informed_off)
+    result = plan(task, replace(options, time_budget_s=20.0))
+    assert result.extra["search"] == "joint_rounds"  # measured: 1 and 2 inserted, 0.5 and 3 s
+    assert result.margin is not None and result.margin.visible
+    assert result.verification is not None and result.verification.passed
