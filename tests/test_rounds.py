@@ -19,7 +19,7 @@ from visway.io.scenario import load_scenario
 from visway.planning.edges import EdgeChecker
 from visway.planning.options import PlannerOptions
 from visway.planning.planner import plan
-from visway.planning.rounds import joint_window, rounds_search
+from visway.planning.rounds import joint_window, rounds_search, window_reference
 from visway.planning.sampling import SamplingOptions
 from visway.planning.task import Task
 from visway.typing import FloatArray
@@ -60,7 +60,7 @@ def _window_reference(edges: EdgeChecker, q: FloatArray, joint: int) -> tuple[fl
 
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.integers(0, 5))
-def test_joint_window_matches_a_plain_walk_of_the_grid(seed: int, joint: int) -> None:
+def test_joint_window_kernel_matches_its_twin_and_a_plain_walk(seed: int, joint: int) -> None:
     task = load_scenario(SCENARIO).task
     edges = _edges(task)
     rng = np.random.default_rng(seed)
@@ -69,11 +69,13 @@ def test_joint_window_matches_a_plain_walk_of_the_grid(seed: int, joint: int) ->
     base = [task.q_initial, *goals]
     q = base[seed % len(base)] + rng.normal(0.0, 0.05, task.robot.dof)
     q = np.clip(q, task.robot.limits.lower, task.robot.limits.upper)
-    low, high = joint_window(edges, q, joint)
+    low, high = joint_window(edges, q, joint)  # the kernel
     ref_low, ref_high = _window_reference(edges, q, joint)
     assert math.isclose(low, ref_low, abs_tol=1e-12)
     assert math.isclose(high, ref_high, abs_tol=1e-12)
     assert low <= q[joint] <= high
+    # the chunked twin through the checker's margins: the same grid, bit for bit
+    assert window_reference(edges, q, joint) == (low, high)
 
 
 def test_rounds_find_a_proven_path_that_the_other_searches_miss(task: Task) -> None:
@@ -107,17 +109,17 @@ def test_rounds_do_nothing_for_a_controller_that_moves_all_joints(task: Task) ->
 
 
 def test_the_planner_plans_the_task_through_the_rounds(task: Task, tmp_path: Path) -> None:
-    without = PlannerOptions(time_budget_s=4.0, sampling=SamplingOptions(rounds_depth=0))
-    with pytest.raises(NoVisiblePlanError) as info:
-        plan(task, without)
-    assert info.value.reason == "sampling_exhausted"
-    result = plan(task, PlannerOptions(time_budget_s=20.0))
+    result = plan(task, PlannerOptions(time_budget_s=20.0))  # first: compiles what it needs
     assert result.strategy == "sampling"
     assert result.extra["search"] == "joint_rounds"
     assert result.margin is not None and result.margin.visible
     assert result.verification is not None and result.verification.passed
     doc = load_plan_file(write_plan(tmp_path / "plan.json", result, task))
     assert check_plan(doc).passed
+    without = PlannerOptions(time_budget_s=4.0, sampling=SamplingOptions(rounds_depth=0))
+    with pytest.raises(NoVisiblePlanError) as info:
+        plan(task, without)
+    assert info.value.reason == "sampling_exhausted"  # the search ran, and found nothing
 
 
 @pytest.mark.parametrize(

@@ -1639,6 +1639,38 @@ def edge_min_margin(chain, qa, qb, count, points, cam):
 
 
 @njit(cache=CACHE)
+def joint_window(chain, q, joint, step, lower, upper, floor, points, cam):
+    """The window [rad] of ``joint`` moved alone from ``q`` (n,): ``(low, high)``.
+
+    The grid ``q[joint] +- k * step`` (k = 1, 2, ...) up to the first value below ``lower``,
+    above ``upper`` or whose margin is not ``>= floor`` [px] (the per-sample chain product,
+    bit-identical to :func:`margins_along`); the window ends at the last grid value before
+    it. Plain twin: ``visway.planning.rounds.window_reference`` (the same grid through
+    :meth:`VisibilityChecker.margins`).
+    """
+    value = q[joint]
+    qq = q.copy()
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    tmp = np.empty((3, 3))
+    none_R = np.empty((0, 3, 3))
+    none_p = np.empty((0, 3))
+    reach = np.zeros(2)
+    for side in range(2):
+        sign = -1.0 if side == 0 else 1.0
+        room = max(np.floor((value - lower) / step if side == 0 else (upper - value) / step), 0.0)
+        k = 0
+        while k < room:
+            qq[joint] = value + (k + 1) * (sign * step)
+            _camera_pose(chain, qq, R, p, tmp, none_R, none_p)
+            if not (_sample_margin(R, p, points, cam) >= floor):
+                break
+            k += 1
+        reach[side] = k
+    return value - reach[0] * step, value + reach[1] * step
+
+
+@njit(cache=CACHE)
 def cartesian_lower(geometry, order, trans, rot, mount, n, cam):
     """Lower bound [px] on the margin over each interval (K - 1, 2) of a Cartesian path.
 

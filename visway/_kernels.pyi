@@ -233,6 +233,17 @@ def edge_min_margin(
     points: FloatArray,
     cam: Intrinsics | IntrinsicsTuple,
 ) -> float: ...
+def joint_window(
+    chain: Chain | ChainTuple,
+    q: FloatArray,
+    joint: int,
+    step: float,
+    lower: float,
+    upper: float,
+    floor: float,
+    points: FloatArray,
+    cam: Intrinsics | IntrinsicsTuple,
+) -> tuple[float, float]: ...
 def servo_measure(
     chain: Chain | ChainTuple,
     q: FloatArray,

@@ -30,7 +30,7 @@ import numpy as np
 from visway.planning.edges import EdgeChecker
 from visway.typing import FloatArray, IntArray
 
-__all__ = ["joint_window", "rounds_search"]
+__all__ = ["joint_window", "rounds_search", "window_reference"]
 
 #: Forward and backward pairs tried per number of rounds and goal, nearest first.
 PAIRS_PER_LENGTH = 600
@@ -45,6 +45,18 @@ GREEDY = 0.7
 
 def joint_window(edges: EdgeChecker, q: FloatArray, joint: int) -> tuple[float, float]:
     """The window [rad] of ``joint`` moved alone from ``q`` (n,): ``(low, high)``.
+
+    One kernel call (``_kernels.joint_window``) for a checker without a scene, else
+    :func:`window_reference`.
+    """
+    lim = edges.limits
+    bounds = (float(lim.lower[joint]), float(lim.upper[joint]))
+    out = edges.checker.joint_window(q, joint, edges.step_rad, bounds, edges.floor_px)
+    return window_reference(edges, q, joint) if out is None else out
+
+
+def window_reference(edges: EdgeChecker, q: FloatArray, joint: int) -> tuple[float, float]:
+    """The window [rad] of ``joint`` moved alone from ``q`` (n,), through the checker.
 
     The values ``q[joint] +- k * edges.step_rad`` (k = 1, 2, ...) up to the first that
     leaves the limits or fails :meth:`~visway.planning.edges.EdgeChecker.states_ok` (``q``

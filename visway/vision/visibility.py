@@ -311,6 +311,17 @@ class VisibilityChecker:
             )
         )
 
+    def joint_window(
+        self, q: FloatArray, joint: int, step: float, limits: tuple[float, float], floor: float
+    ) -> tuple[float, float] | None:
+        """``_kernels.joint_window`` [rad] of ``joint`` alone from ``q`` (n,); None with a scene."""
+        if self.scene is not None:
+            return None
+        args = (joint, step, limits[0], limits[1], floor, self.points_in_base, self._intrinsics)
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        low, high = _kernels.joint_window(self._chain, q, *args)
+        return float(low), float(high)
+
     def tracked_edge_margin(
         self, qa: FloatArray, qb: FloatArray, fps: float, inputs: tuple[Any, ...], floor_px: float
     ) -> float | None:
