@@ -11,10 +11,12 @@ uniform sampler rarely finds them. The search therefore starts with task-aware c
    segment from the start to each goal solution;
 
 tries each visible candidate as the single inserted waypoint, then a fewest-hops roadmap over
-all of them; and only then runs OMPL's bidirectional RRT (RRT-Connect) from the start
-towards all goal solutions at once, for the rest of the time budget, with the edge checker
-as its motion validator. OMPL 2.x's Python bindings cannot give RRT-Connect a custom state
-sampler, which is why the informed candidates come first rather than inside it.
+all of them; for a joint-by-joint controller, then rounds of single-joint moves inside each
+joint's visible window (:mod:`visway.planning.rounds`, half of the time left); and only
+then runs OMPL's bidirectional RRT (RRT-Connect) from the start towards all goal solutions
+at once, for the rest of the time budget, with the edge checker as its motion validator.
+OMPL 2.x's Python bindings cannot give RRT-Connect a custom state sampler, which is why the
+informed candidates come first rather than inside it.
 """
 
 from __future__ import annotations
