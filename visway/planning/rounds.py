@@ -38,8 +38,9 @@ PAIRS_PER_LENGTH = 600
 #: Grid steps of a joint's window checked in the first chunk each way (then 4x more).
 WINDOW_CHUNK = 12
 
-#: Share of the expansions that move every joint at random inside its window (the rest move
-#: each joint towards the other tree's root with probability ``GREEDY``).
+#: In two expansions of three, the probability that a joint moves towards the other tree's
+#: root (as far as its window allows) rather than to a random value inside its window; the
+#: third expansion moves every joint at random.
 GREEDY = 0.7
 
 
