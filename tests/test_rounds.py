@@ -100,6 +100,12 @@ def test_rounds_respect_a_cap_on_inserted_waypoints(task: Task) -> None:
     assert rounds_search(task.q_initial, goals, edges, deadline, 0, most_inserted=0) is None
     found = rounds_search(task.q_initial, goals, edges, deadline, 0, most_inserted=2)
     assert found is None or found[0].shape[0] <= 4
+    caps = {}
+    for cap in range(1, 2 * SamplingOptions().rounds_depth + 1):
+        hit = rounds_search(task.q_initial, goals, edges, deadline, 0, most_inserted=cap)
+        caps[cap] = None if hit is None else hit[0].shape[0] - 2
+        assert hit is None or caps[cap] <= cap
+    assert caps[2 * SamplingOptions().rounds_depth] is not None  # the uncapped search plans it
 
 
 def test_rounds_do_nothing_for_a_controller_that_moves_all_joints(task: Task) -> None:
