@@ -60,8 +60,9 @@ from visway.planning.planner import PlannerOptions, plan
 from visway.planning.posechain import desired_flange_pose
 from visway.planning.task import view_margin as task_view_margin
 from visway.vision.camera import Camera, xc_hr70
+from visway.vision.reference import border_margins
 from visway.vision.target import Target
-from visway.vision.visibility import VisibilityChecker, border_margins
+from visway.vision.visibility import VisibilityChecker
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO / "visway" / "data"

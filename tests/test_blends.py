@@ -22,7 +22,7 @@ from visway.planning import plan
 from visway.planning.blends import certify_triangle, corner_ends
 from visway.trajectory.profiles import ControllerProfile
 from visway.vision.margin_bound import ReferenceBounds
-from visway.vision.visibility import reference_margins
+from visway.vision.reference import reference_margins
 
 
 @pytest.fixture(scope="module")

@@ -30,7 +30,7 @@ from visway.planning.ibvs import (
 )
 from visway.planning.task import Task
 from visway.testing import random_task
-from visway.vision.visibility import reference_margins, reference_projection
+from visway.vision.reference import reference_margins, reference_projection
 
 A465 = Robot.a465()
 SEEDS = range(60)  # random A465 tasks; about 40 of them end in joint_limit with the paper's IBVS

@@ -13,8 +13,9 @@ from visway.geometry import rpy_deg, transform_from
 from visway.kinematics.robot import Robot
 from visway.planning.ibvs import IbvsOptions, dls_inverse, ibvs_reference_step, interaction_matrix
 from visway.vision.camera import Camera, xc_hr70
+from visway.vision.reference import reference_margins, reference_projection
 from visway.vision.target import Box, Target
-from visway.vision.visibility import VisibilityChecker, reference_margins, reference_projection
+from visway.vision.visibility import VisibilityChecker
 
 ROBOT = Robot.a465(transform_from(rpy_deg(5, -8, 30), [0.02, 0.05, 0.04]))
 angles = st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6)

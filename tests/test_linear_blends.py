@@ -35,7 +35,8 @@ from visway.testing import make_task, random_corner_checker
 from visway.trajectory.cartesian import CartesianLinearInterpolator
 from visway.trajectory.profiles import ControllerProfile
 from visway.vision.margin_bound import ReferenceBounds
-from visway.vision.visibility import VisibilityChecker, border_margins
+from visway.vision.reference import border_margins
+from visway.vision.visibility import VisibilityChecker
 
 PROFILES = {
     "ur": ControllerProfile("ur", blend=0.02),

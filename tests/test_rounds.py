@@ -78,6 +78,52 @@ def test_joint_window_kernel_matches_its_twin_and_a_plain_walk(seed: int, joint:
     assert window_reference(edges, q, joint) == (low, high)
 
 
+def _python_quick(edges: EdgeChecker, qa: FloatArray, qb: FloatArray) -> tuple[bool, float]:
+    """The polyline's verdict and smallest margin in Python: path_samples and states_ok."""
+    samples = edges.path_samples(qa, qb)
+    assert samples is not None
+    lim = edges.limits
+    inside = bool(np.all((samples >= lim.lower) & (samples <= lim.upper)))
+    return bool(np.all(edges.states_ok(samples))), float(
+        edges.checker.margins(samples).min()
+    ) if inside else -math.inf
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.0, 0.3), st.booleans())
+def test_sequential_edge_kernel_matches_the_sampled_polyline(
+    seed: int, spread: float, off_limits: bool
+) -> None:
+    task = load_scenario(SCENARIO).task
+    edges = _edges(task)
+    rng = np.random.default_rng(seed)
+    goals = _goals(task)
+    lim = task.robot.limits
+    base = [task.q_initial, *goals]
+    qa = base[seed % len(base)] + rng.normal(0.0, 0.03, task.robot.dof)
+    start = qa if seed % 2 else base[(seed // 7) % len(base)]  # near qa: often in view
+    qb = start + rng.normal(0.0, spread + 1e-3, task.robot.dof)
+    qa = np.clip(qa, lim.lower, lim.upper)
+    if not off_limits:
+        qb = np.clip(qb, lim.lower, lim.upper)
+    if seed % 3 == 0:  # some joints do not move
+        keep = rng.random(task.robot.dof) < 0.4
+        qb[keep] = qa[keep]
+    order = edges.sequential_order
+    assert order is not None
+    low = edges.checker.sequential_edge_min_margin(
+        qa, qb, order, edges.step_rad, (lim.lower, lim.upper), edges.floor_px
+    )
+    assert low is not None
+    verdict, ref_low = _python_quick(edges, qa, qb)
+    assert (low >= edges.floor_px) == verdict
+    assert edges.quick(qa, qb) == verdict
+    if verdict:  # every move was sampled: the same smallest margin, bit for bit
+        assert low == ref_low
+    else:
+        assert low < edges.floor_px or math.isnan(low)
+
+
 def test_rounds_find_a_proven_path_that_the_other_searches_miss(task: Task) -> None:
     edges = _edges(task)
     goals = _goals(task)

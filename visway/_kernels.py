@@ -1639,22 +1639,77 @@ def edge_min_margin(chain, qa, qb, count, points, cam):
 
 
 @njit(cache=CACHE)
+def sequential_edge_min_margin(chain, qa, qb, order, step, lower, upper, floor, points, cam):
+    """Smallest margin [px] on the joint-by-joint polyline ``qa -> qb`` (n,), ``-inf`` off limits.
+
+    The joints move one at a time in ``order`` (0-based); each move that changes its joint
+    is sampled at ``count + 1`` evenly spaced values, ``count = ceil(|dq| / step)``, the
+    parameter as ``numpy.linspace`` makes it (``k * (1 / count)``, the last exactly 1), so
+    the samples are bit-identical to ``EdgeChecker.path_samples``. A sample outside
+    ``lower``/``upper`` (n,) gives ``-inf``. Stops after the first move whose smallest
+    margin is below ``floor`` [px] and returns it; else the smallest over every sample.
+    """
+    n = qa.shape[0]
+    inside = True
+    for i in range(n):
+        if not (qa[i] >= lower[i] and qa[i] <= upper[i]):
+            inside = False
+    if not inside:
+        return -np.inf
+    one = np.empty((1, n))
+    one[0] = qa
+    low = margins_along(chain, one, points, cam)[0]
+    if not (low >= floor):
+        return low
+    q = qa.copy()
+    for j in order:
+        a = q[j]
+        b = qb[j]
+        if a == b:
+            continue
+        count = max(1, math.ceil(abs(b - a) / step))
+        ds = 1.0 / count
+        piece = np.empty((count, n))
+        for k in range(count):
+            s = 1.0 if k + 1 == count else (k + 1) * ds
+            for i in range(n):
+                v = q[i] + s * (qb[i] - q[i]) if i == j else q[i]
+                if not (v >= lower[i] and v <= upper[i]):
+                    return -np.inf
+                piece[k, i] = v
+        m = margins_along(chain, piece, points, cam).min()
+        if not (m >= low):
+            low = m
+        if not (low >= floor):
+            return low
+        q[j] = b
+    return low
+
+
+@njit(cache=CACHE)
 def joint_window(chain, q, joint, step, lower, upper, floor, points, cam):
     """The window [rad] of ``joint`` moved alone from ``q`` (n,): ``(low, high)``.
 
     The grid ``q[joint] +- k * step`` (k = 1, 2, ...) up to the first value below ``lower``,
     above ``upper`` or whose margin is not ``>= floor`` [px] (the per-sample chain product,
     bit-identical to :func:`margins_along`); the window ends at the last grid value before
-    it. Plain twin: ``visway.planning.rounds.window_reference`` (the same grid through
+    it. The product of the joints before ``joint`` is formed once. Plain twin:
+    ``visway.planning.rounds.window_reference`` (the same grid through
     :meth:`VisibilityChecker.margins`).
     """
+    placements, axes, types, tip = chain
+    n = placements.shape[0]
     value = q[joint]
     qq = q.copy()
     R = np.empty((3, 3))
     p = np.empty(3)
     tmp = np.empty((3, 3))
-    none_R = np.empty((0, 3, 3))
-    none_p = np.empty((0, 3))
+    # the joints before ``joint`` do not move: their product, once (the same operations in
+    # the same order as _camera_pose, so every pose below is bit-identical to it)
+    R0 = np.eye(3)
+    p0 = np.zeros(3)
+    for i in range(joint):
+        _apply_joint(R0, p0, placements[i], axes[i], types[i], q[i], tmp)
     reach = np.zeros(2)
     for side in range(2):
         sign = -1.0 if side == 0 else 1.0
@@ -1662,8 +1717,16 @@ def joint_window(chain, q, joint, step, lower, upper, floor, points, cam):
         k = 0
         while k < room:
             qq[joint] = value + (k + 1) * (sign * step)
-            _camera_pose(chain, qq, R, p, tmp, none_R, none_p)
-            if not (_sample_margin(R, p, points, cam) >= floor):
+            R[:] = R0
+            p[:] = p0
+            for i in range(joint, n):
+                _apply_joint(R, p, placements[i], axes[i], types[i], qq[i], tmp)
+            for r in range(3):
+                p[r] += R[r, 0] * tip[0, 3] + R[r, 1] * tip[1, 3] + R[r, 2] * tip[2, 3]
+            for r in range(3):
+                for c in range(3):
+                    tmp[r, c] = R[r, 0] * tip[0, c] + R[r, 1] * tip[1, c] + R[r, 2] * tip[2, c]
+            if not (_sample_margin(tmp, p, points, cam) >= floor):
                 break
             k += 1
         reach[side] = k

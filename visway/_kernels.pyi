@@ -233,6 +233,18 @@ def edge_min_margin(
     points: FloatArray,
     cam: Intrinsics | IntrinsicsTuple,
 ) -> float: ...
+def sequential_edge_min_margin(
+    chain: Chain | ChainTuple,
+    qa: FloatArray,
+    qb: FloatArray,
+    order: IntArray,
+    step: float,
+    lower: FloatArray,
+    upper: FloatArray,
+    floor: float,
+    points: FloatArray,
+    cam: Intrinsics | IntrinsicsTuple,
+) -> float: ...
 def joint_window(
     chain: Chain | ChainTuple,
     q: FloatArray,

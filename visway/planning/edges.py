@@ -8,8 +8,10 @@ Two checks, one cheap and one strict:
   ``joint_sequential``; the tracked flange line for ``cartesian_linear``) with every joint
   step at most ``step_rad``, through the Numba margin kernel, and asks every sample for at
   least ``floor_px`` of margin. It filters the candidates of the search. For the straight
-  line, and for ``cartesian_linear`` on the A465 (tracking, timing, sampling and margins in
-  :func:`visway._kernels.cartesian_edge_margin`), it is one kernel call per edge.
+  line, the joint-by-joint polyline (:func:`visway._kernels.sequential_edge_min_margin`,
+  the samples of :meth:`EdgeChecker.path_samples`) and ``cartesian_linear`` on the A465
+  (tracking, timing, sampling and margins in :func:`visway._kernels.cartesian_edge_margin`),
+  it is one kernel call per edge without a scene.
 * :meth:`EdgeChecker.proven` runs the default guarantee
   (:func:`visway.planning.motion_check.motion_margin`) on the interpolator's real motion
   through a list of waypoints. Every plan is accepted only through it.
@@ -76,6 +78,7 @@ class EdgeChecker:
         self._cartesian_known: dict[tuple[bytes, bytes], bool] = {}
         if isinstance(interpolator, JointSequentialInterpolator):
             self._order = [int(i) for i in interpolator.order_for(limits.dof)]
+        self._sequence = np.array(self._order or [], dtype=np.int64)
 
     @property
     def sequential_order(self) -> IntArray | None:
@@ -148,6 +151,13 @@ class EdgeChecker:
                     self._cartesian_known.clear()
                 self._cartesian_known[key] = known
             return known
+        if self._order is not None:
+            lim = self.limits
+            low = self.checker.sequential_edge_min_margin(
+                qa, qb, self._sequence, self.step_rad, (lim.lower, lim.upper), self.floor_px
+            )
+            if low is not None:
+                return low >= self.floor_px
         samples = self.path_samples(qa, qb)
         if samples is None:
             return False

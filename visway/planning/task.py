@@ -17,10 +17,11 @@ from visway.trajectory.profiles import ControllerProfile, profile_interpolation
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.obstacles import Scene
+from visway.vision.reference import border_margins
 from visway.vision.scene import SceneChecker
 from visway.vision.scene_reference import ReferenceScene
 from visway.vision.target import Target
-from visway.vision.visibility import VisibilityChecker, border_margins
+from visway.vision.visibility import VisibilityChecker
 
 __all__ = ["Task", "view_margin"]
 

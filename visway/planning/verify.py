@@ -10,9 +10,9 @@ from visway.planning.results import Verification
 from visway.trajectory import Interpolator
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
+from visway.vision.reference import reference_margins
 from visway.vision.scene import COLLIDES, OCCLUDED
 from visway.vision.scene_reference import ReferenceScene
-from visway.vision.visibility import reference_margins
 
 __all__ = ["verify_motion"]
 
@@ -32,7 +32,7 @@ def verify_motion(
 ) -> Verification:
     """Re-sample the motion through ``waypoints`` at ``factor`` x the frame rate and check it.
 
-    Uses :func:`visway.vision.visibility.reference_margins` (Pinocchio FK per sample, NumPy
+    Uses :func:`visway.vision.reference.reference_margins` (Pinocchio FK per sample, NumPy
     projection), not the Numba kernel.
 
     Args:

@@ -13,17 +13,12 @@ from visway.vision.obstacles import (
 )
 from visway.vision.pose_estimation import estimate_pose, task_views_from_images
 from visway.vision.pose_results import PoseEstimate, ViewEstimates
+from visway.vision.reference import border_margins, reference_margins, reference_projection
 from visway.vision.scene import SceneChecker
 from visway.vision.scene_reference import ReferenceScene
 from visway.vision.target import Box, Target
 from visway.vision.uncertainty_set import ModelUncertainty
-from visway.vision.visibility import (
-    VisibilityChecker,
-    VisibilityReport,
-    border_margins,
-    reference_margins,
-    reference_projection,
-)
+from visway.vision.visibility import VisibilityChecker, VisibilityReport
 
 __all__ = [
     "Box",

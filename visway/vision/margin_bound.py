@@ -35,7 +35,7 @@ import pinocchio as pin
 from visway.kinematics.robot import Robot
 from visway.typing import BoolArray, FloatArray, IntArray
 from visway.vision.camera import Camera
-from visway.vision.visibility import border_margins
+from visway.vision.reference import border_margins
 
 __all__ = ["ReferenceBounds", "joint_axis", "prismatic_joints", "reference_coupling"]
 

@@ -1,8 +1,7 @@
 """Visibility of a target along a sampled joint trajectory.
 
 :class:`VisibilityChecker` wraps the Numba kernels of :mod:`visway._kernels` behind typed
-methods. :func:`reference_margins` and :func:`reference_projection` are the plain
-NumPy/Pinocchio twins: slow, obvious, and what ``visway check`` trusts.
+methods. Their plain NumPy/Pinocchio twins are in :mod:`visway.vision.reference`.
 
 Margin of a sample: the smallest signed distance [px] of any vertex to the forbidden
 border, ``min(u - m, W - m - u, v - m, H - m - v)``; ``-inf`` when a vertex is not in front
@@ -17,7 +16,6 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from visway import _kernels
 from visway.errors import ShapeError
@@ -33,9 +31,6 @@ __all__ = [
     "PathAdvance",
     "VisibilityChecker",
     "VisibilityReport",
-    "border_margins",
-    "reference_margins",
-    "reference_projection",
 ]
 
 
@@ -311,6 +306,38 @@ class VisibilityChecker:
             )
         )
 
+    def sequential_edge_min_margin(
+        self,
+        qa: FloatArray,
+        qb: FloatArray,
+        order: IntArray,
+        step: float,
+        limits: tuple[FloatArray, FloatArray],
+        floor: float,
+    ) -> float | None:
+        """``_kernels.sequential_edge_min_margin`` [px] of the joint-by-joint move ``qa -> qb``.
+
+        One kernel call for the search's edge test of a ``joint_sequential`` controller
+        (joints 0-based in ``order``, samples at most ``step`` [rad] apart, ``-inf`` off
+        ``limits``; it stops below ``floor`` [px]). None with a scene.
+        """
+        if self.scene is not None:
+            return None
+        return float(
+            _kernels.sequential_edge_min_margin(
+                self._chain,
+                np.ascontiguousarray(qa, dtype=np.float64),
+                np.ascontiguousarray(qb, dtype=np.float64),
+                np.ascontiguousarray(order, dtype=np.int64),
+                float(step),
+                np.ascontiguousarray(limits[0], dtype=np.float64),
+                np.ascontiguousarray(limits[1], dtype=np.float64),
+                float(floor),
+                self.points_in_base,
+                self._intrinsics,
+            )
+        )
+
     def joint_window(
         self, q: FloatArray, joint: int, step: float, limits: tuple[float, float], floor: float
     ) -> tuple[float, float] | None:
@@ -391,57 +418,3 @@ class VisibilityChecker:
     def camera_poses(self, q: Any) -> FloatArray:
         """Camera poses in the base frame (N, 4, 4) along ``q`` (N, n)."""
         return _kernels.camera_poses(self._chain, self._q(q))
-
-
-def reference_projection(
-    robot: Robot, camera: Camera, points_in_base: FloatArray, q: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Plain Pinocchio + NumPy projection: pixels (N, P, 2) and depths (N, P) [m].
-
-    One ``pinocchio.framesForwardKinematics`` per sample; the camera pose is the flange
-    frame times the mount.
-    """
-    model = robot.model
-    data = model.createData()
-    fid = model.getFrameId(robot.flange_frame)
-    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    pixels = np.empty((q.shape[0], points_in_base.shape[0], 2))
-    depth = np.empty((q.shape[0], points_in_base.shape[0]))
-    for k, qk in enumerate(q):
-        pin.framesForwardKinematics(model, data, qk)
-        camera_in_base = data.oMf[fid].homogeneous @ robot.camera_in_flange
-        rot, pos = camera_in_base[:3, :3], camera_in_base[:3, 3]
-        pts = (points_in_base - pos) @ rot
-        depth[k] = pts[:, 2]
-        pixels[k] = camera.project(pts)
-    return pixels, depth
-
-
-def border_margins(camera: Camera, pixels: FloatArray, depth: FloatArray) -> FloatArray:
-    """The margin definition in NumPy (the kernels' twin formula, used everywhere else).
-
-    Per view, the smallest distance [px] of any vertex to the forbidden border; ``-inf``
-    when a vertex is at depth <= ``camera.near_m``.
-
-    Args:
-        camera: The camera (image size, border, near depth).
-        pixels: (..., P, 2) vertex pixels.
-        depth: (..., P) vertex depths [m].
-
-    Returns:
-        Margins of shape (...,) [px].
-    """
-    m = camera.margin_px
-    u, v = pixels[..., 0], pixels[..., 1]
-    with np.errstate(invalid="ignore"):
-        per_vertex = np.minimum.reduce([u - m, camera.width - m - u, v - m, camera.height - m - v])
-    out: FloatArray = np.asarray(per_vertex.min(axis=-1), dtype=np.float64)
-    return np.where(np.any(depth <= camera.near_m, axis=-1), -math.inf, out)
-
-
-def reference_margins(
-    robot: Robot, camera: Camera, points_in_base: FloatArray, q: FloatArray
-) -> FloatArray:
-    """Plain twin of :meth:`VisibilityChecker.margins`: per-sample margins (N,) [px]."""
-    pixels, depth = reference_projection(robot, camera, points_in_base, q)
-    return border_margins(camera, pixels, depth)
