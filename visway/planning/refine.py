@@ -26,7 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from scipy.optimize import minimize
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from visway.planning.edges import EdgeChecker
 from visway.typing import FloatArray, IntArray
@@ -100,14 +100,25 @@ def _initial(path: FloatArray, m: int) -> FloatArray:
 _TIMEOUT = np.empty(0)
 
 
+_CONTROLLER: list[ThreadpoolController] = []
+
+
+def _blas() -> ThreadpoolController:
+    """The process's thread pools (libraries loaded so far), found at the first call."""
+    if not _CONTROLLER:
+        _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0]
+
+
 def _descend(problem: _Problem, x0: FloatArray, evaluations: int) -> FloatArray | None:
     """L-BFGS-B from ``x0`` until the penalty is zero: the point, None, or ``_TIMEOUT``.
 
     BLAS is held to one thread: L-BFGS-B's many tiny BLAS calls otherwise wait on idle
     threads whenever the cores are busy (measured 10x slower on a loaded 2-core machine).
+    The thread pools are found once per process (:func:`_blas`): finding them costs ~3 ms.
     """
     try:
-        with threadpool_limits(limits=1, user_api="blas"):
+        with _blas().limit(limits=1, user_api="blas"):
             minimize(
                 problem.objective,
                 x0,

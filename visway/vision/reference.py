@@ -26,21 +26,25 @@ def reference_projection(
     """Plain Pinocchio + NumPy projection: pixels (N, P, 2) and depths (N, P) [m].
 
     One ``pinocchio.framesForwardKinematics`` per sample; the camera pose is the flange
-    frame times the mount.
+    frame times the mount; the points go to the camera frame (``R^T (point - p)``) and
+    through the pinhole for all samples at once.
     """
     model = robot.model
     data = model.createData()
     fid = model.getFrameId(robot.flange_frame)
     q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    pixels = np.empty((q.shape[0], points_in_base.shape[0], 2))
-    depth = np.empty((q.shape[0], points_in_base.shape[0]))
+    flange_in_base = np.empty((q.shape[0], 4, 4))
     for k, qk in enumerate(q):
         pin.framesForwardKinematics(model, data, qk)
-        camera_in_base = data.oMf[fid].homogeneous @ robot.camera_in_flange
-        rot, pos = camera_in_base[:3, :3], camera_in_base[:3, 3]
-        pts = (points_in_base - pos) @ rot
-        depth[k] = pts[:, 2]
-        pixels[k] = camera.project(pts)
+        flange_in_base[k] = data.oMf[fid].homogeneous
+    camera_in_base = flange_in_base @ robot.camera_in_flange
+    rot, pos = camera_in_base[:, :3, :3], camera_in_base[:, :3, 3]
+    pts = (points_in_base[None, :, :] - pos[:, None, :]) @ rot  # (N, P, 3)
+    depth: FloatArray = pts[..., 2]
+    pixels: FloatArray = np.stack(
+        [camera.fx * pts[..., 0] / depth + camera.cx, camera.fy * pts[..., 1] / depth + camera.cy],
+        axis=-1,
+    )
     return pixels, depth
 
 
