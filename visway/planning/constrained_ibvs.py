@@ -130,6 +130,8 @@ class _Servo:
         self.chain = robot.chain.kernel_chain().astuple()
         self.intrinsics = camera.kernel_intrinsics().astuple()
         self.pose = np.eye(4)
+        self._pose_R, self._pose_p = self.pose[:3, :3], self.pose[:3, 3]
+        self.R, self.p = self._pose_R, self._pose_p
         self.lower, self.upper = robot.limits.lower, robot.limits.upper
         self.L = np.zeros((2 * self.P, 6))
         self.e = np.empty(2 * self.P)
@@ -146,6 +148,17 @@ class _Servo:
         v = camera.fy * self.target[:, 1] + camera.cy
         goal = self._border_distances(u, v, np.empty((self.P, 4)))
         self.safety = np.minimum(opts.image_safety_px, 0.5 * np.maximum(goal, 0.0))
+        o = opts
+        self._settings = (
+            o.gain * o.dt / self.P,
+            o.regularisation,
+            o.joint_safety_rad,
+            o.joint_influence_rad,
+            o.joint_damper,
+            o.max_joint_step_rad,
+            o.image_influence_px,
+        )
+        self._no_upper = np.full(4 * self.P, _INF)  # the image rows' upper bounds
 
     def _border_distances(self, u: FloatArray, v: FloatArray, out: FloatArray) -> FloatArray:
         """Distances (P, 4) [px] of pixels ``u``, ``v`` (P,) to the four border lines."""
@@ -177,7 +190,7 @@ class _Servo:
             jacobian,
             self.pose,
         )
-        self.R, self.p = self.pose[:3, :3].copy(), self.pose[:3, 3].copy()
+        self.R, self.p = self._pose_R, self._pose_p  # views of the pose just filled
         self.J = jacobian
         self.pose_w = self.opts.pose_weight * max(0.0, 1.0 - rms / self.opts.pose_blend_px)
         return float(rms), float(low), bool(behind)
@@ -223,16 +236,6 @@ class _Servo:
         The QP's terms come from one kernel call (``_kernels.servo_qp_terms``);
         :meth:`step_reference` builds them with NumPy (its twin).
         """
-        o = self.opts
-        settings = (
-            o.gain * o.dt / self.P,
-            o.regularisation,
-            o.joint_safety_rad,
-            o.joint_influence_rad,
-            o.joint_damper,
-            o.max_joint_step_rad,
-            o.image_influence_px,
-        )
         _, H, f, lo, hi, grad, slack, m = _kernels.servo_qp_terms(
             self.L,
             self.J,
@@ -243,7 +246,7 @@ class _Servo:
             self.upper,
             self.safety,
             self.sign_f,
-            settings,
+            self._settings,
         )
         return self._solve(H, f, lo, hi, grad, slack, m)
 
@@ -286,20 +289,20 @@ class _Servo:
             twist = np.concatenate([self.R.T @ (self.p - pd), pin.log3(Rd.T @ self.R)])
             H = H + self.pose_w * (self.J.T @ self.J)
             f = f + (self.pose_w * o.gain * o.dt) * (self.J.T @ twist)
-        none = grad[:0], m[:0]
-        for level, (A, b, low, high) in enumerate(  # one per entry of RELAXATIONS
-            (
-                (grad, -o.image_damper * slack, lo, hi),
-                (grad, -np.maximum(m, 0.0), lo, hi),
-                (*none, lo, hi),
-                (*none, self.box_lo, self.box_hi),
-            )
-        ):
-            bl = np.concatenate([low, b])
-            bu = np.concatenate([high, np.full(b.shape[0], _INF)])
-            dq, _, flag, _ = daqp.solve(H, f, np.ascontiguousarray(A), bu, bl)
+        A = np.ascontiguousarray(grad)
+        rows = A.shape[0]
+        for level in range(len(RELAXATIONS)):  # built only when the one before failed
+            if level == 0:
+                bl = np.concatenate([lo, -o.image_damper * slack])
+            elif level == 1:
+                bl = np.concatenate([lo, -np.maximum(m, 0.0)])
+            else:
+                A, rows = A[:0], 0
+                bl = (lo if level == 2 else self.box_lo).copy()
+            bu = np.concatenate([hi if level < 3 else self.box_hi, self._no_upper[:rows]])
+            dq, _, flag, _ = daqp.solve(H, f, A, bu, bl)
             if flag > 0 and math.isfinite(float(dq.sum())):
-                return QpStep(np.asarray(dq, dtype=np.float64), level, int(A.shape[0]))
+                return QpStep(np.asarray(dq, dtype=np.float64), level, rows)
         return QpStep(np.zeros(self.n), len(RELAXATIONS) - 1, 0)  # pragma: no cover
 
 
@@ -369,22 +372,26 @@ def run_constrained_ibvs(
     relax = np.zeros(size - 1, dtype=np.int64)
     q = robot.joints(q_initial).copy()
     status, k = _OUT["iteration_cap"], 0
+    lower, upper, window, diverge = servo.lower, servo.upper, o.stall_window, math.inf
     for k in range(size):
         path[k] = q
-        rms[k], margin[k], behind = servo.measure(q, jacobians[k])
+        r, low, behind = servo.measure(q, jacobians[k])
         if behind:
-            margin[k] = -math.inf
-        if not math.isfinite(rms[k]) or rms[k] > o.diverge_ratio * max(rms[0], 1.0):
+            low = -math.inf
+        rms[k], margin[k] = r, low
+        if k == 0:
+            diverge = o.diverge_ratio * max(r, 1.0)
+        if not math.isfinite(r) or r > diverge:
             status = _OUT["diverged"]
-        elif behind or margin[k] < 0.0:
+        elif behind or low < 0.0:
             status = _OUT["target_lost"]
-        elif (q < servo.lower).any() or (q > servo.upper).any():
+        elif (q < lower).any() or (q > upper).any():
             status = _OUT["joint_limit"]
-        elif rms[k] < o.tol_px and servo.at_desired_pose():
+        elif r < o.tol_px and servo.at_desired_pose():
             status = _OUT["converged"]
-        elif rms[k] < o.tol_px and o.pose_weight == 0.0:
+        elif r < o.tol_px and o.pose_weight == 0.0:
             status = _OUT["local_minimum"]  # the paper's test; the pose term would go on
-        elif k >= o.stall_window and rms[k] > o.stall_ratio * rms[k - o.stall_window]:
+        elif k >= window and r > o.stall_ratio * rms[k - window]:
             status = _OUT["local_minimum"]
         elif k == o.max_iterations:
             status = _OUT["iteration_cap"]
