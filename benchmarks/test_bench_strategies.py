@@ -96,3 +96,28 @@ def test_cartesian_edge_check(benchmark, kernel):
     variant = "visway: cartesian_edge_margin kernel" if kernel else "before: tracked in Python"
     tag(benchmark, "sampling: cartesian_linear edge check", variant)
     benchmark(check)
+
+
+@pytest.mark.parametrize("kernel", [True, False], ids=["kernel", "python"])
+def test_joint_sequential_edge_check(benchmark, kernel):
+    """The search's edge check of a joint_sequential edge (six single-joint moves).
+
+    The kernel (``_kernels.sequential_edge_min_margin``) against the Python path it replaced
+    (``EdgeChecker.path_samples`` and ``states_ok``), on a visible edge of the frozen rounds
+    task, so every move is sampled.
+    """
+    task = load_scenario(SCENARIOS / "rounds_joint_sequential.toml").task
+    robot = task.robot
+    edges = EdgeChecker(task.checker(), task.interpolator(), robot.limits, task.camera.fps)
+    qa = np.ascontiguousarray(task.q_initial)
+    qb = qa + np.array([0.03, -0.02, 0.02, 0.04, -0.03, 0.05])
+    assert edges.quick(qa, qb)
+
+    def python_path() -> bool:
+        samples = edges.path_samples(qa, qb)
+        return samples is not None and bool(np.all(edges.states_ok(samples)))
+
+    assert python_path()
+    variant = "visway: sequential_edge_min_margin kernel" if kernel else "before: samples in Python"
+    tag(benchmark, "sampling: joint_sequential edge check", variant)
+    benchmark(edges.quick if kernel else python_path, *((qa, qb) if kernel else ()))
