@@ -223,6 +223,12 @@ def _camera_pose(chain, q, R, p, tmp, frames_R, frames_p):
                 frames_p[i, r] = p[r]
                 for c in range(3):
                     frames_R[i, r, c] = R[r, c]
+    _apply_tip(R, p, tip, tmp)
+
+
+@njit(cache=CACHE, inline="always")
+def _apply_tip(R, p, tip, tmp):
+    """The flange-to-camera transform ``tip`` (4, 4) applied to the pose ``(R, p)``."""
     for r in range(3):
         p[r] += R[r, 0] * tip[0, 3] + R[r, 1] * tip[1, 3] + R[r, 2] * tip[2, 3]
     for r in range(3):
@@ -1721,12 +1727,8 @@ def joint_window(chain, q, joint, step, lower, upper, floor, points, cam):
             p[:] = p0
             for i in range(joint, n):
                 _apply_joint(R, p, placements[i], axes[i], types[i], qq[i], tmp)
-            for r in range(3):
-                p[r] += R[r, 0] * tip[0, 3] + R[r, 1] * tip[1, 3] + R[r, 2] * tip[2, 3]
-            for r in range(3):
-                for c in range(3):
-                    tmp[r, c] = R[r, 0] * tip[0, c] + R[r, 1] * tip[1, c] + R[r, 2] * tip[2, c]
-            if not (_sample_margin(tmp, p, points, cam) >= floor):
+            _apply_tip(R, p, tip, tmp)
+            if not (_sample_margin(R, p, points, cam) >= floor):
                 break
             k += 1
         reach[side] = k
