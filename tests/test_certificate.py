@@ -123,7 +123,9 @@ def test_paper_plans_carry_a_certificate_and_are_unchanged() -> None:
     assert cert is not None and cert.level == "certified" and cert.certified
     assert result.uncertainty is None
     assert len(cert.segments) == result.waypoint_count - 1
-    assert sum(s.steps for s in cert.segments) == cert.instants - 1
+    # every interval ends at a checked point; a probe (docs/guarantees.md, "The series
+    # bound") is a checked point inside an interval
+    assert 1 <= sum(s.steps for s in cert.segments) <= cert.instants - 1
     assert cert.min_margin_px == result.min_margin_px
     assert min(s.min_margin_px for s in cert.segments) == pytest.approx(cert.min_margin_px)
     again = plan(sc.task, replace(sc.planner, certify=True))

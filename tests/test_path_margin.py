@@ -191,13 +191,20 @@ def test_the_kernel_call_and_bad_options() -> None:
 @pytest.mark.parametrize("tolerance", [0.5, 0.05, 0.01])
 @pytest.mark.parametrize("name", ["paper_experiment_1", "paper_experiment_2"])
 def test_long_walks_agree_with_the_twin(name: str, tolerance: float) -> None:
-    """Long motions resolved finely: dozens of points, so the kernel's cache of Taylor terms
-    (eight slots, round robin) evicts and refills many times; the twin has no cache."""
+    """Long motions resolved finely: the paper's plans with each segment cut into twelve
+    pieces of its line, so the kernel's cache of the points' series (eight slots, round
+    robin) evicts and refills; the twin has none."""
+    from visway._kernels import SERIES_SLOTS
     from visway.io.scenario import load_scenario
     from visway.planning.planner import plan
 
     task = load_scenario(name).task
-    wp = plan(task).waypoints
+    coarse = plan(task).waypoints
+    cut = np.linspace(0.0, 1.0, 13)[:-1, None]
+    wp = np.vstack(
+        [coarse[j] + cut * (coarse[j + 1] - coarse[j]) for j in range(len(coarse) - 1)]
+        + [coarse[-1:]]
+    )
     checker = task.checker()
     ref = ReferenceBounds(task.robot, checker.camera, checker.points_in_base)
     opts = MotionCheckOptions(tolerance_px=tolerance)
@@ -205,7 +212,7 @@ def test_long_walks_agree_with_the_twin(name: str, tolerance: float) -> None:
     kernel = motion_margin(checker, *args, opts)
     twin = motion_margin(ref, *args, opts)
     assert kernel.instants == twin.instants
-    assert kernel.instants >= (16 if tolerance < 0.5 else 10)
+    assert int(kernel.segment_steps.sum()) > SERIES_SLOTS
     np.testing.assert_array_equal(kernel.segment_steps, twin.segment_steps)
     np.testing.assert_allclose(kernel.segment_min_px, twin.segment_min_px, rtol=1e-9, atol=1e-7)
     assert kernel.min_margin_px == pytest.approx(twin.min_margin_px, abs=1e-7)

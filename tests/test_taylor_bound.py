@@ -141,7 +141,6 @@ def test_the_rate_is_exact_and_the_curvature_bound_holds(seed: int, robot_name: 
 
 
 STEPS: list[float] = []
-INTERVALS: list[float] = []
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -170,27 +169,6 @@ def test_the_step_keeps_the_margin_at_dense_instants(seed: int, robot_name: str)
     STEPS.append(h / rest)
     dense = checker.margins(q + np.linspace(0.0, h, 400)[:, None] * line)
     assert dense.min() >= floor - 1e-9
-
-
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(seed=st.integers(0, 2**32 - 1), robot_name=st.sampled_from(["a465", "ur5"]))
-def test_an_interval_proven_from_both_ends_keeps_the_margin(seed: int, robot_name: str) -> None:
-    robot, rng, checker, q, line, second, frames, geometry = _setup(seed, robot_name)
-    margin = float(geometry[0])
-    h = float(rng.choice([0.02, 0.1, 0.4]))
-    qb = q + h * line
-    geo_b = ReferenceBounds(robot, checker.camera, checker.points_in_base).margin_geometry(
-        qb[None]
-    )[0]
-    low = min(margin, float(geo_b[0]))
-    if not low > 0.0:
-        return
-    floor = float(rng.uniform(-20.0, low))
-    ends = (frames, second.frames(qb))
-    if second.interval(ends, (geometry, geo_b), line, floor, h):
-        INTERVALS.append(h)
-        dense = checker.margins(q + np.linspace(0.0, h, 400)[:, None] * line)
-        assert dense.min() >= floor - 1e-9
 
 
 @settings(max_examples=300, deadline=None)
@@ -282,4 +260,3 @@ def test_report_the_largest_ratio() -> None:
         print(f"largest measured |p'''| / bound: {max(JERK_RATIOS):.3f} ({len(JERK_RATIOS)})")
     if STEPS:
         print(f"steps: median {np.median(STEPS):.3f} of the rest ({len(STEPS)} steps)")
-    print(f"intervals proven from both ends: {len(INTERVALS)}")

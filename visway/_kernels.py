@@ -2050,56 +2050,12 @@ def _taylor_floor(raw, cam, floor, tay):
         tay[v, 19] = Z2
 
 
-#: Slots of the path kernel's cache of Taylor terms (a point's, on a segment, at a floor).
-TERM_SLOTS = 8
-
-
-@njit(cache=CACHE, inline="always")
-def _terms(pts, a, j, floor, keep, points, cam, path, work):
-    """The cache slot holding point ``a``'s Taylor terms on segment ``j`` at ``floor``.
-
-    ``work[14]`` (S, P, 9) and ``work[11]`` (S, n, 9) hold what :func:`_taylor_coefficients`
-    computes, ``work[10]`` (S, P, 20) the terms at the slot's floor (:func:`_taylor_floor`),
-    ``work[12]`` (S, 3) each slot's ``(a, j, floor)`` (``a = -1``: empty) and ``work[13]``
-    the next slot to fill (round robin, passing over slot ``keep``: the other end of an
-    interval in use). A point's terms depend only on its frames, segment and the floor, and
-    only :func:`_taylor_floor` uses the floor: a point cached at another floor keeps its slot
-    and has that part alone computed again (the resolving walks lower the floor as they
-    find smaller margins). Either way the slot holds exactly what a computation would.
-    """
-    keys = work[12]
-    S = keys.shape[0]
-    same = -1
-    for s in range(S):
-        if keys[s, 0] == a and keys[s, 1] == j:
-            if keys[s, 2] == floor:
-                return s
-            same = s
-    if same >= 0:
-        _taylor_floor(work[14][same], cam, floor, work[10][same])
-        keys[same, 2] = floor
-        return same
-    s = work[13][0]
-    if s == keep:
-        s = (s + 1) % S
-    work[13][0] = (s + 1) % S
-    n = path[0].shape[1]
-    frames_at = pts.shape[1] - 12 - 6 * n
-    _travel(path[0][j], path[0][j + 1], path[4], work[0], work[1], work[2])
-    _taylor_coefficients(pts[a, frames_at:], points, path[0], j, work, work[14][s], work[11][s])
-    _taylor_floor(work[14][s], cam, floor, work[10][s])
-    keys[s, 0] = a
-    keys[s, 1] = j
-    keys[s, 2] = floor
-    return s
-
-
 #: The Taylor step is taken this much short of the bound's root (rounding).
 TAYLOR_SAFETY = 0.999
 #: Rounds of the Taylor step: each bounds the curvature and jerk over twice the last step.
 TAYLOR_ROUNDS = 1
-#: How many Taylor steps ahead the walk tries a point proven from both ends.
-LOOKAHEAD = 2.5
+#: The series bound's order ``K``: Taylor coefficients below it exact, the remainder bounded.
+SERIES_ORDER = 10
 
 
 @njit(cache=CACHE, inline="always")
@@ -2302,56 +2258,6 @@ def _taylor_step(tay, g, joints, rest):
     return h
 
 
-@njit(cache=CACHE, _nrt=False)
-def _taylor_interval(pts, a, b, j, h, floor, n, points, cam, path, work):
-    """The Taylor bound from both ends proves the margin ``>= floor`` on ``[a, b]``.
-
-    Interval ``[a, b]`` (path points of line ``j``, ``h`` apart) is covered when, for every
-    vertex and condition of :func:`_taylor_coefficients`, the stretch proven from ``a``
-    forward and the one proven from ``b`` backward (the rate at ``b`` reversed) overlap:
-    ``reach_a + reach_b >= h``, each reach the longer of the second- and third-order ones.
-    The curvature and jerk bounds are the smaller of the two ends' over the whole interval
-    (each bounds it there). A condition whose two concave second-order bounds are both
-    ``>= 0`` a little past the middle (``h / (2 TAYLOR_SAFETY)``) is covered without its roots
-    (each holds from its end to there, and the stretches overlap). ``path`` as
-    :func:`_reaches`.
-    """
-    frames_at = pts.shape[1] - 12 - 6 * n
-    ga = pts[a, 2 + n : frames_at]
-    gb = pts[b, 2 + n : frames_at]
-    sa = _terms(pts, a, j, floor, -1, points, cam, path, work)
-    sb = _terms(pts, b, j, floor, sa, points, cam, path, work)
-    ta, ja, tb, jb = work[10][sa], work[11][sa], work[10][sb], work[11][sb]
-    half = 0.5 * h / TAYLOR_SAFETY
-    for v in range(ta.shape[0]):
-        B = min(_curvature(ga, ja, v, h), _curvature(gb, jb, v, h))
-        C = -1.0
-        for k in range(5):
-            gamma = ta[v, 4 * k + 2]
-            c = gamma * B
-            alpha_a = ta[v, 4 * k]
-            alpha_b = tb[v, 4 * k]
-            if (
-                alpha_a > 0.0
-                and alpha_b > 0.0
-                and alpha_a + half * (ta[v, 4 * k + 1] - c * half) >= 0.0
-                and alpha_b - half * (tb[v, 4 * k + 1] + c * half) >= 0.0
-            ):
-                continue  # each concave bound holds over half the interval: no square roots
-            ra = _taylor_root(ta[v, 4 * k], ta[v, 4 * k + 1], c)
-            rb = _taylor_root(tb[v, 4 * k], -tb[v, 4 * k + 1], c)
-            if TAYLOR_SAFETY * (ra + rb) >= h:
-                continue
-            if C < 0.0:
-                C = min(_jerk(ga, ja, v, h, B), _jerk(gb, jb, v, h, B))
-            c3 = gamma * C / 3.0
-            ra = max(ra, _cubic_reach(ta[v, 4 * k], ta[v, 4 * k + 1], ta[v, 4 * k + 3], c3, h))
-            rb = max(rb, _cubic_reach(tb[v, 4 * k], -tb[v, 4 * k + 1], tb[v, 4 * k + 3], c3, h))
-            if not (TAYLOR_SAFETY * (ra + rb) >= h):
-                return False
-    return True
-
-
 @njit(cache=CACHE)
 def taylor_step(chain, points, cam, coupling, waypoints, x, floor, rest):
     """The Taylor step (:func:`_taylor_step`) from the fraction ``x`` of the line.
@@ -2392,6 +2298,431 @@ def taylor_step(chain, points, cam, coupling, waypoints, x, floor, rest):
 
 
 @njit(cache=CACHE, inline="always")
+def _series_chain(frames, waypoints, j, ser, rot, vw):
+    """The exact Taylor coefficients (K, 12) of the inverse motion's base map, into ``ser``.
+
+    From a point on line ``j`` (``frames``: :func:`_store_frames`), the joints at the fraction
+    ``h`` on are ``q + h Δ``; by the product of exponentials at ``q`` a base point ``P`` is
+    taken to ``y(h) = G_n(-Δ_n h) ... G_1(-Δ_1 h) P`` (``G_b``: the rotation about joint
+    ``b``'s axis there), so the camera-frame vertex is ``R^T (y(h) - c)``. ``ser[k, 3c:3c+3]``
+    is the coefficient of ``h^k`` of the image of the base axis ``c`` (a vector, ``c < 3``)
+    and of the origin (``c = 3``, a point), so ``y_k = sum_c P_c ser[k, 3c:3c+3] + ser[k,
+    9:12]``. Each rotation ``u -> o + u' + (cos φ - 1) (u' - z (z . u')) + sin φ z x u'``
+    (``u' = u - o``, ``φ = -Δ_b h``) multiplies the truncated series, the four columns at
+    once; ``rot`` (2, K) and ``vw`` (2, K, 12) are scratch.
+    """
+    K = ser.shape[0]
+    n = waypoints.shape[1]
+    for k in range(K):
+        for e in range(12):
+            ser[k, e] = 0.0
+    ser[0, 0] = 1.0
+    ser[0, 4] = 1.0
+    ser[0, 8] = 1.0
+    top = 1  # orders with a nonzero coefficient so far
+    cm = rot[0]
+    sn = rot[1]
+    v = vw[0]
+    w = vw[1]
+    for b in range(n):
+        d = waypoints[j + 1, b] - waypoints[j, b]
+        if d == 0.0:
+            continue
+        term = 1.0
+        for k in range(1, K):
+            term = term * d / k  # Δ^k / k!
+            if k % 2 == 0:
+                cm[k] = term if k % 4 == 0 else -term
+                sn[k] = 0.0
+            else:
+                sn[k] = -term if k % 4 == 1 else term
+                cm[k] = 0.0
+        zx = frames[12 + 3 * b]
+        zy = frames[13 + 3 * b]
+        zz = frames[14 + 3 * b]
+        ox = frames[12 + 3 * n + 3 * b]
+        oy = frames[13 + 3 * n + 3 * b]
+        oz = frames[14 + 3 * n + 3 * b]
+        for k in range(top):
+            for c in range(4):
+                ux = ser[k, 3 * c]
+                uy = ser[k, 3 * c + 1]
+                uz = ser[k, 3 * c + 2]
+                if c == 3 and k == 0:
+                    ux -= ox
+                    uy -= oy
+                    uz -= oz
+                dd = zx * ux + zy * uy + zz * uz
+                v[k, 3 * c] = ux - zx * dd
+                v[k, 3 * c + 1] = uy - zy * dd
+                v[k, 3 * c + 2] = uz - zz * dd
+                w[k, 3 * c] = zy * uz - zz * uy
+                w[k, 3 * c + 1] = zz * ux - zx * uz
+                w[k, 3 * c + 2] = zx * uy - zy * ux
+        for k in range(1, K):  # ser[k] gains the products with the lower orders of v and w
+            first = max(1, k - top + 1)
+            for i in range(first + (first % 2), k + 1, 2):  # even orders: the cosine
+                f = cm[i]
+                m = k - i
+                for e in range(12):
+                    ser[k, e] += f * v[m, e]
+            for i in range(first + 1 - (first % 2), k + 1, 2):  # odd: the sine
+                f = sn[i]
+                m = k - i
+                for e in range(12):
+                    ser[k, e] += f * w[m, e]
+        top = K
+
+
+@njit(cache=CACHE, inline="always")
+def _series_vertices(frames, points, ser, pser):
+    """Per vertex (P, K, 3) into ``pser``: the camera-frame Taylor coefficients ``p_k`` [m]."""
+    K = ser.shape[0]
+    for v in range(points.shape[0]):
+        px = points[v, 0]
+        py = points[v, 1]
+        pz = points[v, 2]
+        for k in range(K):
+            yx = ser[k, 0] * px + ser[k, 3] * py + ser[k, 6] * pz + ser[k, 9]
+            yy = ser[k, 1] * px + ser[k, 4] * py + ser[k, 7] * pz + ser[k, 10]
+            yz = ser[k, 2] * px + ser[k, 5] * py + ser[k, 8] * pz + ser[k, 11]
+            if k == 0:
+                yx -= frames[9]
+                yy -= frames[10]
+                yz -= frames[11]
+            pser[v, k, 0] = frames[0] * yx + frames[3] * yy + frames[6] * yz
+            pser[v, k, 1] = frames[1] * yx + frames[4] * yy + frames[7] * yz
+            pser[v, k, 2] = frames[2] * yx + frames[5] * yy + frames[8] * yz
+
+
+@njit(cache=CACHE, inline="always")
+def _series_weights(waypoints, j, weight):
+    """Per joint (n,) into ``weight``: ``(S_b^K - S_{b+1}^K) / K!``, ``S_b = sum_{a>=b} |Δ_a|``."""
+    n = waypoints.shape[1]
+    K = SERIES_ORDER
+    fact = 1.0
+    for k in range(2, K + 1):
+        fact *= k
+    after = 0.0
+    for b in range(n - 1, -1, -1):
+        s = after + abs(waypoints[j + 1, b] - waypoints[j, b])
+        weight[b] = (s**K - after**K) / fact
+        after = s
+
+
+@njit(cache=CACHE, inline="always")
+def _series_plane(cam, floor, k):
+    """Condition ``k``'s plane ``l = a0 e_axis + a1 e_z``: ``(a0, a1, axis, |l|, offset)``.
+
+    The four borders at ``floor`` [px] (left, right, top, bottom) and the near plane
+    (``k = 4``, offset ``near``): the condition is ``l . p - offset >= 0``.
+    """
+    fx, fy, cx, cy, width, height, margin, near = cam
+    if k == 0:
+        a1 = cx - margin - floor
+        return fx, a1, 0, math.sqrt(fx * fx + a1 * a1), 0.0
+    if k == 1:
+        a1 = width - margin - floor - cx
+        return -fx, a1, 0, math.sqrt(fx * fx + a1 * a1), 0.0
+    if k == 2:
+        a1 = cy - margin - floor
+        return fy, a1, 1, math.sqrt(fy * fy + a1 * a1), 0.0
+    if k == 3:
+        a1 = height - margin - floor - cy
+        return -fy, a1, 1, math.sqrt(fy * fy + a1 * a1), 0.0
+    return 0.0, 1.0, 0, 1.0, near
+
+
+@njit(cache=CACHE, inline="always")
+def _series_remainder(g, v, P, weight, shift, turn, top):
+    """Vertex ``v``'s remainder bound ``E top^(K-3)`` [m] over ``[0, top]`` (``g``: its row).
+
+    ``E = sum_b r_b(top) weight_b``, ``r_b(top)`` the smaller of :func:`_curvature`'s
+    distance to axis ``b`` over the step and ``|P - o_b| + top s_b``.
+    """
+    n = weight.shape[0]
+    base = 1 + 5 * P + v * n
+    rem = 0.0
+    for b in range(n):
+        s = shift[b]
+        A = turn[b]
+        d = g[base + b]
+        r = g[base + P * n + b] + top * (s + d * A + top * (0.5 * s * A))
+        rem += min(r, d + top * s) * weight[b]
+    return rem * top ** (SERIES_ORDER - 3)
+
+
+@njit(cache=CACHE, inline="always")
+def _series_cubic(pser, v, plane, sign, rem, top):
+    """The cubic ``(alpha, beta, kappa, c)`` bounding condition ``plane`` on ``[0, top]``.
+
+    ``c_k = l . p_k`` (times ``sign^k``: -1 walks the series backward) and ``c = -c_3 +
+    sum_{3<k<K} max(0, -c_k) top^(k-3) + |l| rem`` (``rem``: :func:`_series_remainder`),
+    at least ``1e-9 |l|``.
+    """
+    a0, a1, axis, nl, offset = plane
+    K = pser.shape[1]
+    alpha = a0 * pser[v, 0, axis] + a1 * pser[v, 0, 2] - offset
+    beta = sign * (a0 * pser[v, 1, axis] + a1 * pser[v, 1, 2])
+    kappa = a0 * pser[v, 2, axis] + a1 * pser[v, 2, 2]
+    c = -sign * (a0 * pser[v, 3, axis] + a1 * pser[v, 3, 2])
+    power = top
+    odd = False  # order 4 first
+    for i in range(4, K):
+        ci = a0 * pser[v, i, axis] + a1 * pser[v, i, 2]
+        if odd and sign < 0.0:
+            ci = -ci
+        odd = not odd
+        if ci < 0.0:
+            c -= ci * power
+        power *= top
+    c += nl * rem
+    return alpha, beta, kappa, max(c, 1e-9 * nl)
+
+
+@njit(cache=CACHE, inline="always")
+def _series_bounded(pser, g, weight, shift, turn, cam, floor, top):
+    """The longest step ``<= top`` over which the series bound keeps every condition ``>= floor``.
+
+    Per vertex and condition (:func:`_series_plane`) the cubic of :func:`_series_cubic`, a
+    lower bound on ``[0, top]``, and its first root (:func:`_cubic_reach`); a condition
+    whose terms at their worst up to the shortest root so far stay ``>= 0`` is skipped.
+    """
+    P = pser.shape[0]
+    cap = top / TAYLOR_SAFETY
+    low = cap
+    for v in range(P):
+        rem = _series_remainder(g, v, P, weight, shift, turn, top)
+        for k in range(5):
+            alpha, beta, kappa, c = _series_cubic(
+                pser, v, _series_plane(cam, floor, k), 1.0, rem, top
+            )
+            if alpha + low * (min(beta, 0.0) + low * (min(kappa, 0.0) - c * low)) >= 0.0:
+                continue  # every term at its worst up to the shortest reach so far holds
+            r = _cubic_reach(alpha, beta, kappa, c, cap)
+            if r < low:
+                low = r
+                if not (low > 0.0):
+                    return 0.0
+    if low >= cap:
+        return top
+    return min(top, TAYLOR_SAFETY * low)
+
+
+@njit(cache=CACHE, inline="always")
+def _series_step(pser, g, cam, waypoints, j, coupling, floor, rest, sw, work):
+    """The series step from a point on line ``j`` (:mod:`visway.vision.series_bound`).
+
+    ``pser`` (P, K, 3) is the point's series (:func:`_series_of`). The bound over ``rest``,
+    then :data:`TAYLOR_ROUNDS` times over twice the step so far (the structure of
+    :func:`_taylor_step`); ``sw`` as :func:`_series_of`, ``work[0..2]`` take
+    :func:`_travel`'s terms.
+    """
+    weight = sw[3]
+    _travel(waypoints[j], waypoints[j + 1], coupling, work[0], work[1], work[2])
+    _series_weights(waypoints, j, weight)
+    h = _series_bounded(pser, g, weight, work[1], work[2], cam, floor, rest)
+    for _ in range(TAYLOR_ROUNDS):
+        top = min(2.0 * h, rest)
+        if top <= h:
+            break
+        longer = _series_bounded(pser, g, weight, work[1], work[2], cam, floor, top)
+        if longer <= h:
+            break
+        h = longer
+    return h
+
+
+#: Slots of the path kernel's cache of the points' series (:func:`_series_of`).
+SERIES_SLOTS = 8
+
+
+@njit(cache=CACHE, inline="always")
+def _series_of(pts, a, j, points, waypoints, sw, keep):
+    """The cache slot holding point ``a``'s series on segment ``j``; computed if missing.
+
+    ``sw`` is ``(ser, rot, vw, weight, cache, keys, next)``: scratch of
+    :func:`_series_chain`, the weights, the cache (:data:`SERIES_SLOTS`, P, K, 3), each
+    slot's ``(a, j)`` (-1: empty) and the next slot to fill (round robin, passing over slot
+    ``keep``: the other end of an interval in use). A point's series depends only on its
+    frames and the segment's line, so a slot holds exactly what a computation would.
+    """
+    keys = sw[5]
+    slots = keys.shape[0]
+    for s in range(slots):
+        if keys[s, 0] == a and keys[s, 1] == j:
+            return s
+    s = sw[6][0]
+    if s == keep:
+        s = (s + 1) % slots
+    sw[6][0] = (s + 1) % slots
+    n = waypoints.shape[1]
+    frames = pts[a, pts.shape[1] - 12 - 6 * n :]
+    _series_chain(frames, waypoints, j, sw[0], sw[1], sw[2])
+    _series_vertices(frames, points, sw[0], sw[4][s])
+    keys[s, 0] = a
+    keys[s, 1] = j
+    return s
+
+
+@njit(cache=CACHE, _nrt=False)
+def _series_interval(pts, a, b, j, h, floor, points, cam, waypoints, coupling, sw, work):
+    """Both ends' series prove the margin ``>= floor`` on ``[a, b]`` (points ``h`` apart).
+
+    For every vertex and condition, the stretch proven forward from ``a`` and the one
+    proven backward from ``b`` (its series in ``-h``) overlap: ``reach_a + reach_b >= h``
+    (:data:`TAYLOR_SAFETY` short); a side whose terms at their worst over the whole
+    interval stay ``>= 0`` covers it alone.
+    """
+    n = waypoints.shape[1]
+    frames_at = pts.shape[1] - 12 - 6 * n
+    sa = _series_of(pts, a, j, points, waypoints, sw, -1)
+    sb = _series_of(pts, b, j, points, waypoints, sw, sa)
+    _travel(waypoints[j], waypoints[j + 1], coupling, work[0], work[1], work[2])
+    weight = sw[3]
+    _series_weights(waypoints, j, weight)
+    pa = sw[4][sa]
+    pb = sw[4][sb]
+    ga = pts[a, 2 + n : frames_at]
+    gb = pts[b, 2 + n : frames_at]
+    P = pa.shape[0]
+    cap = h / TAYLOR_SAFETY
+    for v in range(P):
+        rem_a = _series_remainder(ga, v, P, weight, work[1], work[2], h)
+        rem_b = _series_remainder(gb, v, P, weight, work[1], work[2], h)
+        for k in range(5):
+            plane = _series_plane(cam, floor, k)
+            alpha, beta, kappa, c = _series_cubic(pa, v, plane, 1.0, rem_a, h)
+            if alpha + h * (min(beta, 0.0) + h * (min(kappa, 0.0) - c * h)) >= 0.0:
+                continue
+            alpha_b, beta_b, kappa_b, c_b = _series_cubic(pb, v, plane, -1.0, rem_b, h)
+            if alpha_b + h * (min(beta_b, 0.0) + h * (min(kappa_b, 0.0) - c_b * h)) >= 0.0:
+                continue
+            ra = _cubic_reach(alpha, beta, kappa, c, cap)
+            rb = _cubic_reach(alpha_b, beta_b, kappa_b, c_b, cap)
+            if not (TAYLOR_SAFETY * (ra + rb) >= h):
+                return False
+    return True
+
+
+#: Grid intervals of the series' valley search (:func:`_series_valley`).
+SERIES_GRID = 8
+
+
+@njit(cache=CACHE, inline="always")
+def _series_valley(pser, cam, top):
+    """Where the series' margin is smallest inside ``(0, top)``: ``(h, margin)`` [-, px].
+
+    An estimate, not a proof (a probe for a point to check): the margin of the Taylor
+    polynomials ``sum_k p_k h^k`` (``pser`` (P, K, 3)) at :data:`SERIES_GRID` + 1 even
+    steps, refined by the parabola through the smallest and its neighbours (its vertex and
+    value); ``(-1, inf)`` when the smallest lies at an end.
+    """
+    P = pser.shape[0]
+    K = pser.shape[1]
+    best = np.inf
+    at = 0
+    lo = np.inf  # margins at the grid's neighbours of the best
+    hi = np.inf
+    last = np.inf
+    for i in range(SERIES_GRID + 1):
+        h = top * i / SERIES_GRID
+        worst = np.inf
+        for v in range(P):
+            X = pser[v, K - 1, 0]
+            Y = pser[v, K - 1, 1]
+            Z = pser[v, K - 1, 2]
+            for k in range(K - 2, -1, -1):
+                X = X * h + pser[v, k, 0]
+                Y = Y * h + pser[v, k, 1]
+                Z = Z * h + pser[v, k, 2]
+            if cam[7] >= Z:
+                worst = -np.inf
+                break
+            m = _pixel_margin(cam, X, Y, Z)[2]
+            if m < worst:
+                worst = m
+        if worst < best:
+            best = worst
+            at = i
+            lo = last
+            hi = np.inf
+        elif i == at + 1:
+            hi = worst
+        last = worst
+    if at == 0 or at == SERIES_GRID or not math.isfinite(best):
+        return -1.0, np.inf
+    shift = 0.0
+    curve = lo - 2.0 * best + hi
+    if math.isfinite(curve) and curve > 0.0:
+        shift = min(max(0.5 * (lo - hi) / curve, -0.5), 0.5)
+        best += shift * (0.5 * (hi - lo) + 0.5 * shift * curve)
+    return top * (at + shift) / SERIES_GRID, best
+
+
+@njit(cache=CACHE)
+def series_step(chain, points, cam, coupling, waypoints, x, floor, rest):
+    """The series step (:func:`_series_step`) from the fraction ``x`` of the line (2, n).
+
+    What :func:`advance_margin` takes from a checked point there; the test's entry to the
+    kernel against :class:`visway.vision.series_bound.SeriesBound`.
+    """
+    n = waypoints.shape[1]
+    P = points.shape[0]
+    G = 1 + 5 * P + 2 * P * n
+    pts = np.empty((1, 2 + n + G + 12 + 6 * n))
+    for i in range(n):
+        pts[0, 2 + i] = waypoints[0, i] + x * (waypoints[1, i] - waypoints[0, i])
+    geo_work = _geometry_buffers(n)
+    _point_geometry(pts, 0, chain, points, cam, geo_work)
+    work = (np.empty(n), np.empty(n), np.empty(n))
+    sw = _series_buffers(n, P, SERIES_SLOTS)
+    slot = _series_of(pts, 0, 0, points, waypoints, sw, -1)
+    g = pts[0, 2 + n : 2 + n + G]
+    return _series_step(sw[4][slot], g, cam, waypoints, 0, coupling, floor, rest, sw, work)
+
+
+@njit(cache=CACHE)
+def _series_buffers(n, P, slots):
+    """The series' scratch and cache (:func:`_series_of`), ``slots`` slots of ``P`` vertices."""
+    K = SERIES_ORDER
+    return (
+        np.empty((K, 12)),
+        np.zeros((2, K)),
+        np.empty((2, K, 12)),
+        np.empty(n),
+        np.empty((slots, P, K, 3)),
+        np.full((slots, 2), -1, dtype=np.int64),
+        np.zeros(1, dtype=np.int64),
+    )
+
+
+@njit(cache=CACHE)
+def series_coefficients(chain, points, cam, waypoints, x):
+    """The camera-frame Taylor coefficients (P, K, 3) [m] from the fraction ``x`` of the line.
+
+    :func:`_series_vertices` after :func:`_series_chain` at the point: the test's entry to
+    the kernel against :meth:`visway.vision.series_bound.SeriesBound.coefficients`.
+    """
+    n = waypoints.shape[1]
+    P = points.shape[0]
+    q = np.empty(n)
+    for i in range(n):
+        q[i] = waypoints[0, i] + x * (waypoints[1, i] - waypoints[0, i])
+    geo_work = _geometry_buffers(n)
+    G = 1 + 5 * P + 2 * P * n
+    row = np.empty(G + 12 + 6 * n)
+    _geometry_row(chain, q, points, cam, geo_work, row[:G])
+    _store_frames(geo_work, row[G:])
+    K = SERIES_ORDER
+    ser = np.empty((K, 12))
+    pser = np.empty((P, K, 3))
+    _series_chain(row[G:], waypoints, 0, ser, np.zeros((2, K)), np.empty((2, K, 12)))
+    _series_vertices(row[G:], points, ser, pser)
+    return pser
+
+
+@njit(cache=CACHE, inline="always")
 def _reaches(pts, a, j, xa, x, floor, n, path, work):
     """The bound from point ``a`` (at ``xa``) up to parameter ``x`` of segment ``j`` is ``>= floor``.
 
@@ -2416,36 +2747,38 @@ def _reaches(pts, a, j, xa, x, floor, n, path, work):
 
 
 @njit(cache=CACHE, _nrt=False)
-def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, cam):
+def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, cam, sw):
     """How far the path can advance from point ``a`` (at ``xa``) with the bound ``>= floor``.
 
-    On a straight line of a revolute chain, the Taylor step of :func:`_taylor_step`
-    (closed form). Otherwise the first-order bound is searched: the first trial step is
+    On a straight line of a revolute chain, the series step of :func:`_series_step`
+    (closed form; ``sw`` the series' scratch; never shorter than :func:`_taylor_step` in the
+    tests). Otherwise the first-order bound is searched: the first trial step is
     ``guess`` (the walk's previous step; the whole rest at first),
     doubled while the bound holds and halved until it holds; then
     :data:`PATH_BISECTIONS` bisections between the last step that holds and the first that
-    does not. Returns ``(x, proven)``: ``x = xe`` when the bound holds up to it, and also,
-    with ``proven`` False, when no step longer than :data:`PATH_SHORTEST` holds (that
-    interval is not refined). ``path`` as :func:`_reaches`; the point's frames start at
+    does not. Returns ``(x, proven, series)``: ``x = xe`` when the bound holds up to it, and
+    also, with ``proven`` False, when no step longer than :data:`PATH_SHORTEST` holds (that
+    interval is not refined); ``series`` the cache slot of point ``a``'s series for a
+    series step (for :func:`_series_valley`), else -1. ``path`` as :func:`_reaches`; the point's frames start at
     column ``frames_at`` of ``pts``.
     """
     waypoints = path[0]
     rest = xe - xa
     if path[1].shape[0] == 0:
         g = pts[a, 2 + n : frames_at]
-        if work[10].shape[1] > 0:  # a revolute chain: the Taylor step
-            slot = _terms(pts, a, j, floor, -1, points, cam, path, work)
-            h = _taylor_step(work[10][slot], g, work[11][slot], rest)
+        if sw[4].shape[1] > 0:  # a revolute chain: the series step
+            slot = _series_of(pts, a, j, points, waypoints, sw, -1)
+            h = _series_step(sw[4][slot], g, cam, waypoints, j, path[4], floor, rest, sw, work)
             if h >= rest:
-                return xe, True
+                return xe, True, slot
             if not (h > PATH_SHORTEST):
-                return xe, False
-            return xa + h, True
+                return xe, False, -1
+            return xa + h, True, slot
         _line_coefficients(g, waypoints, j, path[4], path[3], work)
     h = min(guess, rest)
     if _reaches(pts, a, j, xa, xe if h >= rest else xa + h, floor, n, path, work):
         if h >= rest:
-            return xe, True
+            return xe, True, -1
         lo = h
         hi = rest
         while True:
@@ -2454,7 +2787,7 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
                 hi = h
                 break
             if h >= rest:
-                return xe, True
+                return xe, True, -1
             lo = h
     else:
         hi = h
@@ -2463,7 +2796,7 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
             h = 0.5 * h
             ok = _reaches(pts, a, j, xa, xa + h, floor, n, path, work)
         if not ok:
-            return xe, False
+            return xe, False, -1
         lo = h
     for _ in range(PATH_BISECTIONS):
         mid = 0.5 * (lo + hi)
@@ -2471,48 +2804,7 @@ def _advance(pts, a, j, xa, xe, guess, floor, n, path, work, frames_at, points, 
             lo = mid
         else:
             hi = mid
-    return xa + lo, True
-
-
-@njit(cache=CACHE, _nrt=False)
-def _look_ahead(pts, where, xs, refine, state, model):
-    """After a Taylor step ``xa -> xb``: try a point :data:`LOOKAHEAD` steps on.
-
-    The point (or the segment's end, if nearer) is checked; if the bound from both ends
-    (:func:`_taylor_interval`) proves the interval ``a`` to it, the walk jumps there and
-    saves the points in between. Otherwise the walk goes on from ``xb`` and the point
-    waits ahead. Returns ``(b, xb, proven, ahead, count, checked, worst_point)``
-    (``b = end`` for "add the point at ``xb``"; ``ahead = -1`` for none). ``where`` is
-    ``(a, end, j)``, ``xs`` ``(xa, xb, xe)``, ``refine`` ``(phase, tolerance, proven)``,
-    ``state`` ``(count, checked, worst_point)``, ``model`` ``(chain, points, cam, path,
-    geo_work, work)``. ``pts`` must have room for one more row (:func:`_reserve`).
-    """
-    a, end, j = where
-    xa, xb, xe = xs
-    phase, tolerance, proven = refine
-    count, checked, worst_point = state
-    chain, points, cam, path, geo_work, work = model
-    waypoints, move_start, move_end = path[0], path[1], path[2]
-    n = waypoints.shape[1]
-    xt = xa + LOOKAHEAD * (xb - xa)
-    t = end
-    if xt < xe:
-        m = _add_point(
-            pts, count, j, xt, chain, points, cam, waypoints, move_start, move_end, geo_work
-        )
-        t = count
-        count += 1
-        if m < checked:
-            checked = m
-            worst_point = t
-    else:
-        xt = xe
-    floor = checked - tolerance if phase == 1 else min(checked - tolerance, 0.0)
-    if checked >= 0.0 and _taylor_interval(
-        pts, a, t, j, xt - xa, floor, n, points, cam, path, work
-    ):
-        return t, xt, floor, -1, count, checked, worst_point
-    return end, xb, proven, (t if t != end else -1), count, checked, worst_point
+    return xa + lo, True, -1
 
 
 @njit(cache=CACHE, _nrt=False)
@@ -2596,8 +2888,8 @@ def advance_margin(
         proven bound [px] (``inf`` with no interval, ``checked_min`` or ``-inf`` for a segment
         with a checked point below zero), its final intervals, whether its refinement ran to
         the end; the smallest checked margin [px]; the proven margin of the motion [px]
-        (``checked_min`` when a checked point is below zero); where it lies (segment, path
-        parameter); the number of checked points; False when a limit stopped the refinement.
+        (``checked_min`` when a checked point is below zero); where the smallest checked
+        margin lies (segment, path parameter); the number of checked points; False when a limit stopped the refinement.
     """
     types = chain[2]
     near = cam[7]
@@ -2625,20 +2917,10 @@ def advance_margin(
         np.empty(n),
         np.empty(n),
         np.empty((P, 3)),
-        np.empty((0, 20)),  # 5-8: unused here (the Taylor terms live in the cache, 10-13)
-        np.empty((0, 9)),
-        np.empty((0, 20)),
-        np.empty((0, 9)),
-        np.empty((n, 6)),  # V_b, z_b'
-        np.empty((TERM_SLOTS, P if revolute else 0, 20)),  # cached Taylor terms (_terms)
-        np.empty((TERM_SLOTS, n, 9)),
-        np.full((TERM_SLOTS, 3), -1.0),
-        np.zeros(1, dtype=np.int64),
-        np.empty((TERM_SLOTS, P if revolute else 0, 9)),  # their floor-free part (_terms)
     )
     second = revolute and move_start.shape[0] == 0
+    sw = _series_buffers(n, P if second else 0, SERIES_SLOTS)  # the series' scratch, cache
     path = (waypoints, move_start, move_end, types, coupling, near)
-    model = (chain, points, cam, path, geo_work, work)
     checked = np.inf
     worst_point = 0
     for k in range(M):
@@ -2681,17 +2963,18 @@ def advance_margin(
             if (
                 phase == 1
                 and second
-                and _taylor_interval(
+                and _series_interval(
                     pts,
                     int(jobs[w, 0]),
                     int(jobs[w, 1]),
                     int(jobs[w, 2]),
                     jobs[w, 4] - jobs[w, 3],
                     checked - tolerance,
-                    n,
                     points,
                     cam,
-                    path,
+                    waypoints,
+                    coupling,
+                    sw,
                     work,
                 )
             ):  # proven from both ends without a new point
@@ -2707,7 +2990,6 @@ def advance_margin(
             xe = jobs[w, 4]
             step = xe - xa
             first = no
-            ahead = -1  # a checked point beyond the walk, not yet joined to it
             while True:
                 b = end
                 xb = xe
@@ -2715,35 +2997,39 @@ def advance_margin(
                 floor = checked - tolerance if phase == 1 else min(checked - tolerance, 0.0)
                 if not (checked >= 0.0):
                     pass  # a checked point already loses the target: the rest is one interval
-                elif ahead >= 0 and _taylor_interval(
-                    pts, a, ahead, j, pts[ahead, 0] - xa, floor, n, points, cam, path, work
-                ):  # the point ahead joins the walk, proven from both ends
-                    b = ahead
-                    xb = pts[ahead, 0]
-                    proven = floor
-                    ahead = -1
                 elif count >= max_instants:
                     complete = False
                     segment_done[j] = False
                 else:
-                    xb, ok = _advance(
-                        pts, a, j, xa, xe, step, floor, n, path, work, frames_at, points, cam
+                    xb, ok, slot = _advance(
+                        pts, a, j, xa, xe, step, floor, n, path, work, frames_at, points, cam, sw
                     )
                     if ok:
                         proven = floor
                     step = xb - xa
-                    if ahead >= 0 and xb >= pts[ahead, 0]:
-                        ahead = -1  # the step passed it
-                    if ok and second and ahead < 0 and xb < xe and count < max_instants:
-                        pts = _reserve(pts, count, 1)
-                        b, xb, proven, ahead, count, checked, worst_point = _look_ahead(
-                            pts,
-                            (a, end, j),
-                            (xa, xb, xe),
-                            (phase, tolerance, proven),
-                            (count, checked, worst_point),
-                            model,
-                        )
+                    if slot >= 0 and resolve_minimum and count < max_instants:
+                        # a probe: check the point where the series puts the smallest margin
+                        # (within twice the step), so the floor follows the minimum down
+                        hv, mv = _series_valley(sw[4][slot], cam, min(2.0 * step, xe - xa))
+                        if hv > 0.0 and mv < checked - tolerance:
+                            pts = _reserve(pts, count, 1)
+                            m = _add_point(
+                                pts,
+                                count,
+                                j,
+                                xa + hv,
+                                chain,
+                                points,
+                                cam,
+                                waypoints,
+                                move_start,
+                                move_end,
+                                geo_work,
+                            )
+                            count += 1
+                            if m < checked:
+                                checked = m
+                                worst_point = count - 1
                     if b == end and xb < xe:
                         pts = _reserve(pts, count, 1)
                         m = _add_point(
@@ -2801,16 +3087,14 @@ def advance_margin(
                 j = int(pts[k, 1])
                 segment_min[j] = min(segment_min[j], value)
         established = checked
-        where_seg = int(pts[worst_point, 1])
-        where_x = pts[worst_point, 0]
     elif ni > 0:
         established = iv[best, 5]
-        where_seg = int(iv[best, 2])
-        where_x = iv[best, 3]
     else:
         established = checked
-        where_seg = 0
-        where_x = 0.0
+    # where: the point with the smallest checked margin (resolved, the established
+    # minimum lies within the tolerance of its margin)
+    where_seg = int(pts[worst_point, 1])
+    where_x = pts[worst_point, 0]
     return (
         segment_min,
         segment_steps,

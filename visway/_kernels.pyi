@@ -74,10 +74,14 @@ PATH_BISECTIONS: Final[int]
 TAYLOR_SAFETY: Final[float]
 #: Rounds of the Taylor step (advance_margin).
 TAYLOR_ROUNDS: Final[int]
-#: How many Taylor steps ahead the walk tries a point proven from both ends.
-LOOKAHEAD: Final[float]
 #: Newton steps for the third-order bound's first root.
 CUBIC_NEWTON: Final[int]
+#: The series bound's order K (Taylor coefficients below it exact, the remainder bounded).
+SERIES_ORDER: Final[int]
+#: Grid intervals of the series' valley search (the resolving walks' probe).
+SERIES_GRID: Final[int]
+#: Slots of the path kernel's cache of the points' series.
+SERIES_SLOTS: Final[int]
 
 IBVS_RUNNING: Final[int]
 IBVS_CONVERGED: Final[int]
@@ -182,6 +186,27 @@ def taylor_step(
     rest: float,
 ) -> float:
     """The Taylor step (second, third order) from the fraction ``x`` of ``waypoints`` (2, n)."""
+
+def series_step(
+    chain: Chain | ChainTuple,
+    points: FloatArray,
+    cam: Intrinsics | IntrinsicsTuple,
+    coupling: FloatArray,
+    waypoints: FloatArray,
+    x: float,
+    floor: float,
+    rest: float,
+) -> float:
+    """The series step (exact Taylor terms, bounded remainder) from the fraction ``x``."""
+
+def series_coefficients(
+    chain: Chain | ChainTuple,
+    points: FloatArray,
+    cam: Intrinsics | IntrinsicsTuple,
+    waypoints: FloatArray,
+    x: float,
+) -> FloatArray:
+    """The camera-frame Taylor coefficients (P, K, 3) [m] from the fraction ``x``."""
 
 def joint_frames(chain: Chain | ChainTuple, q: FloatArray) -> FloatArray:
     """Per sample (K, 12 + 6n): camera rotation, position; joint axes, origins (base)."""

@@ -32,17 +32,19 @@ planner's points).
 What the result means is what ``motion_margin`` reports, with two differences of wording:
 ``instants`` counts the checked points of the path (each passed at one instant of the
 motion, not frames), and ``checked_min_margin_px`` is the smallest margin at those points.
-``worst_time_s`` is the instant at which the motion passes the established minimum's point
-(for a line, the plan's inverse time law).
+``worst_time_s`` is the instant at which the motion passes the point with the smallest
+checked margin (resolved, the established minimum lies within the tolerance of that margin;
+for a line, the plan's inverse time law).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from visway._kernels import LOOKAHEAD, PATH_BISECTIONS, PATH_SHORTEST
+from visway._kernels import PATH_SHORTEST
 from visway.kinematics.limits import JointLimits
 from visway.planning.motion_types import MarginBounds, MotionCheckOptions, MotionMargin
+from visway.planning.path_walk import Walk
 from visway.trajectory import Interpolator
 from visway.trajectory.base import PiecewiseInterpolator
 from visway.trajectory.joint_linear import LinearSegmentPlan
@@ -151,160 +153,6 @@ def _line_time(
     return min(max(float(plan.time_at(segment, fraction)), 0.0), duration)
 
 
-def _path_joints(
-    wp: FloatArray, start: FloatArray, end: FloatArray, seg: int, x: float
-) -> FloatArray:
-    """Joints (n,) at the path parameter ``x`` of segment ``seg``.
-
-    The arithmetic of ``_kernels._path_joints``: ``q0 + (x - s0) / (s1 - s0) * (q1 - q0)``
-    inside a joint's window, exactly ``q0`` before it and ``q1`` after it.
-    """
-    q0, q1 = wp[seg], wp[seg + 1]
-    s0, s1 = start[seg], end[seg]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        moving = q0 + (x - s0) / (s1 - s0) * (q1 - q0)
-    out: FloatArray = np.where(x >= s1, q1, np.where(x <= s0, q0, moving))
-    return out
-
-
-class _Walk:
-    """The state of :func:`reference_advance`: the checked points and the bound."""
-
-    def __init__(
-        self,
-        bounds: MarginBounds,
-        wp: FloatArray,
-        start: FloatArray,
-        end: FloatArray,
-        spans: FloatArray,
-        second: TaylorBound | None,
-    ) -> None:
-        self.bounds, self.wp, self.start, self.end = bounds, wp, start, end
-        self.second = second
-        S = wp.shape[0] - 1
-        self.x = [0.0] * S + [float(spans[S - 1])]
-        self.owner = [min(k, S - 1) for k in range(S + 1)]
-        self.q = [row for row in wp]
-        self.geo = list(bounds.margin_geometry(wp))
-        self.frames = [second.frames(row) for row in wp] if second is not None else []
-        self.checked = float(min(g[0] for g in self.geo))
-        self.worst = int(np.argmin([g[0] for g in self.geo]))
-
-    def reaches(self, a: int, seg: int, x: float, floor: float) -> bool:
-        """The bound from point ``a`` up to parameter ``x`` of ``seg`` is ``>= floor``."""
-        qt = _path_joints(self.wp, self.start, self.end, seg, x)
-        geo = np.stack([self.geo[a], self.geo[a]])
-        low = self.bounds.margin_lower(geo, np.stack([self.q[a], qt]))
-        return bool(low[0, 0] >= floor)
-
-    def advance(
-        self, a: int, seg: int, xa: float, xe: float, guess: float, floor: float
-    ) -> tuple[float, bool]:
-        """The twin of ``_kernels._advance``: how far, and whether the step is proven."""
-        rest = xe - xa
-        if self.second is not None:  # a line of a revolute chain: the Taylor step
-            line = self.wp[seg + 1] - self.wp[seg]
-            h = self.second.step(self.frames[a], self.geo[a], line, floor, rest)
-            if h >= rest:
-                return xe, True
-            if not h > PATH_SHORTEST:
-                return xe, False
-            return xa + h, True
-        h = min(guess, rest)
-        if self.reaches(a, seg, xe if h >= rest else xa + h, floor):
-            if h >= rest:
-                return xe, True
-            lo, hi = h, rest
-            while True:
-                h = min(2.0 * lo, rest)
-                if not self.reaches(a, seg, xe if h >= rest else xa + h, floor):
-                    hi = h
-                    break
-                if h >= rest:
-                    return xe, True
-                lo = h
-        else:
-            hi, ok = h, False
-            while not ok and h > PATH_SHORTEST:
-                h = 0.5 * h
-                ok = self.reaches(a, seg, xa + h, floor)
-            if not ok:
-                return xe, False
-            lo = h
-        for _ in range(PATH_BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            if self.reaches(a, seg, xa + mid, floor):
-                lo = mid
-            else:
-                hi = mid
-        return xa + lo, True
-
-    def floor(self, phase: int, tol: float) -> float:
-        """The walk's floor [px]: the smallest checked margin less ``tol`` (at most 0 first)."""
-        c = self.checked - tol
-        return c if phase == 1 else min(c, 0.0)
-
-    def joins(self, a: int, t: int, seg: int, floor: float, h: float) -> bool:
-        """The Taylor bound from both ends proves ``floor`` between points a and t."""
-        assert self.second is not None
-        line = self.wp[seg + 1] - self.wp[seg]
-        ends = (self.frames[a], self.frames[t])
-        return self.second.interval(ends, (self.geo[a], self.geo[t]), line, floor, h)
-
-    def look_ahead(
-        self,
-        where: tuple[int, int, int],
-        xs: tuple[float, float, float],
-        phase: int,
-        tol: float,
-        proven: float,
-    ) -> tuple[int, float, float, int]:
-        """The twin of ``_kernels._look_ahead``: ``(b, xb, proven, ahead)``."""
-        a, end, seg = where
-        xa, xb, xe = xs
-        xt = xa + LOOKAHEAD * (xb - xa)
-        t = end
-        if xt < xe:
-            t = self.add(seg, xt)
-        else:
-            xt = xe
-        floor = self.floor(phase, tol)
-        if self.checked >= 0.0 and self.joins(a, t, seg, floor, xt - xa):
-            return t, xt, floor, -1
-        return end, xb, proven, (t if t != end else -1)
-
-    def add(self, seg: int, x: float) -> int:
-        """A new checked point; its index."""
-        q = _path_joints(self.wp, self.start, self.end, seg, x)
-        g = self.bounds.margin_geometry(q[None])[0]
-        if self.second is not None:
-            self.frames.append(self.second.frames(q))
-        self.x.append(x)
-        self.owner.append(seg)
-        self.q.append(q)
-        self.geo.append(g)
-        if g[0] < self.checked:
-            self.checked, self.worst = float(g[0]), len(self.geo) - 1
-        return len(self.geo) - 1
-
-    def interval(
-        self, a: int, b: int, seg: int, xa: float, xb: float, proven: float
-    ) -> list[float]:
-        """An interval row as the kernel keeps it: ends, segment, parameters, bound, fall.
-
-        ``proven`` is the floor the walk's step proved (``-inf`` if none).
-        """
-        low = self.bounds.margin_lower(
-            np.stack([self.geo[a], self.geo[b]]), np.stack([self.q[a], self.q[b]])
-        )[0]
-        ma, mb = float(self.geo[a][0]), float(self.geo[b][0])
-        lower = min(max(max(low[0], low[1]), proven), min(ma, mb))
-        with np.errstate(invalid="ignore"):
-            fa, fb = ma - low[0], mb - low[1]
-        fall = max(fa, fb) if np.isfinite(fa) and np.isfinite(fb) else np.inf
-        return [a, b, seg, xa, xb, float(lower), float(fall)]
-
-
 def reference_advance(
     bounds: MarginBounds,
     waypoints: FloatArray,
@@ -318,7 +166,8 @@ def reference_advance(
 
     Arguments as :meth:`visway.vision.visibility.VisibilityChecker.advance_margin`;
     ``second``, the Taylor bound of straight lines (the kernel's for a revolute
-    chain), is not used on a staircase.
+    chain: its frames and distances; the step is the series bound's), is not used on a
+    staircase.
     """
     tol, resolve, most = refine
     wp = np.asarray(waypoints, dtype=np.float64)
@@ -328,7 +177,7 @@ def reference_advance(
         spans = np.any(wp[1:] != wp[:-1], axis=1).astype(np.float64)
     else:
         second = None
-    walk = _Walk(bounds, wp, move_start, move_end, spans, second)
+    walk = Walk(bounds, wp, move_start, move_end, spans, second)
     done = np.ones(S, dtype=bool)
     complete = True
     jobs = [[j, j + 1, j, 0.0, float(spans[j])] for j in range(S) if spans[j] > 0.0]
@@ -341,43 +190,32 @@ def reference_advance(
                 continue
             a, end, seg = int(job[0]), int(job[1]), int(job[2])
             xa, xe = job[3], job[4]
-            if phase == 1 and walk.second is not None:
-                ends = (walk.frames[a], walk.frames[end])
-                line = wp[seg + 1] - wp[seg]
-                if walk.second.interval(
-                    ends, (walk.geo[a], walk.geo[end]), line, walk.checked - tol, xe - xa
-                ):  # proven from both ends without a new point
-                    rows.append([*job[:5], walk.checked - tol, job[6]])
-                    continue
+            if (
+                phase == 1
+                and walk.series is not None
+                and walk.joins(a, end, seg, walk.checked - tol, xe - xa)
+            ):  # proven from both ends without a new point
+                rows.append([*job[:5], walk.checked - tol, job[6]])
+                continue
             step = xe - xa
             first = len(rows)
-            ahead = -1  # a checked point beyond the walk, not yet joined to it
             while True:
                 b, xb, proven = end, xe, -np.inf
                 floor = walk.floor(phase, tol)
                 if not (walk.checked >= 0.0):
                     pass  # a checked point already loses the target: the rest is one interval
-                elif ahead >= 0 and walk.joins(a, ahead, seg, floor, walk.x[ahead] - xa):
-                    b, xb, proven, ahead = ahead, walk.x[ahead], floor, -1
                 elif len(walk.geo) >= most:
                     complete = False
                     done[seg] = False
                 else:
-                    xb, ok = walk.advance(a, seg, xa, xe, step, floor)
+                    xb, ok, series = walk.advance(a, seg, xa, xe, step, floor)
                     proven = floor if ok else -np.inf
                     step = xb - xa
-                    if ahead >= 0 and xb >= walk.x[ahead]:
-                        ahead = -1  # the step passed it
-                    if (
-                        ok
-                        and walk.second is not None
-                        and ahead < 0
-                        and xb < xe
-                        and len(walk.geo) < most
-                    ):
-                        b, xb, proven, ahead = walk.look_ahead(
-                            (a, end, seg), (xa, xb, xe), phase, tol, proven
-                        )
+                    if series and resolve and len(walk.geo) < most:
+                        # a probe at the series' smallest margin (the kernel's)
+                        hv, mv = walk.valley(a, seg, min(2.0 * step, xe - xa))
+                        if hv > 0.0 and mv < walk.checked - tol:
+                            walk.add(seg, xa + hv)
                     if b == end and xb < xe:
                         b = walk.add(seg, xb)
                     elif b == end:
@@ -397,7 +235,6 @@ def reference_advance(
         np.array(walk.x),
         np.array(walk.owner, dtype=np.int64),
         iv[:, 2].astype(np.int64),
-        iv[:, 3],
         iv[:, 5],
         done,
         complete,
@@ -410,7 +247,6 @@ def _summary(
     x: FloatArray,
     owner: IntArray,
     seg: IntArray,
-    xa: FloatArray,
     low: FloatArray,
     done: BoolArray,
     complete: bool,
@@ -421,18 +257,16 @@ def _summary(
     per_segment = np.full(segments, np.inf)
     np.minimum.at(per_segment, seg, low)
     steps = np.bincount(seg, minlength=segments).astype(np.int64)
+    worst = int(np.argmin(m))  # where: the point with the smallest checked margin
+    where = (int(owner[worst]), float(x[worst]))
     if not (checked >= 0.0):
         value = -np.inf if checked == -np.inf else checked
         np.minimum.at(per_segment, owner[~(m >= 0.0)], value)
-        worst = int(np.argmin(m))
-        where = (int(owner[worst]), float(x[worst]))
         established = checked
     elif low.size:
-        k = int(np.argmin(low))
-        where = (int(seg[k]), float(xa[k]))
-        established = float(low[k])
+        established = float(low[int(np.argmin(low))])
     else:
-        where, established = (0, 0.0), checked
+        established = checked
     return PathAdvance(
         segment_min_px=per_segment,
         segment_steps=steps,

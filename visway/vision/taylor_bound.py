@@ -1,10 +1,12 @@
 r"""The Taylor bound on a straight joint-space line: second and third order, plain twin.
 
-The plain Pinocchio + NumPy twin of the kernel's ``_taylor_coefficients``,
-``_taylor_step`` and ``_taylor_interval`` (see ``docs/guarantees.md``, "The Taylor
-bound"). From a point ``q`` on the line ``q0 -> q1`` of a chain of revolute joints, the
-camera-frame vertex ``p(h)`` (``h`` the fraction of the line travelled from the point) has,
-with ``Δ = q1 - q0`` and ``e_b = Δ_b z_b x (P - o_b)``, the exact derivatives
+The plain Pinocchio + NumPy twin of the kernel's ``_taylor_coefficients`` and
+``_taylor_step`` (see ``docs/guarantees.md``, "The Taylor bound"; the path certificate's
+walk now steps with :class:`~visway.vision.series_bound.SeriesBound`, which takes this
+module's frames and distance bounds). From a point ``q`` on the line ``q0 -> q1`` of a
+chain of revolute joints, the camera-frame vertex ``p(h)`` (``h`` the fraction of the line
+travelled from the point) has, with ``Δ = q1 - q0`` and ``e_b = Δ_b z_b x (P - o_b)``,
+the exact derivatives
 
     p'(0) = -R^T sum_b e_b,    p''(0) = R^T sum_b V_b x e_b,    V_b = Δ_b z_b + 2 sum_{a>b} Δ_a z_a
 
@@ -116,6 +118,17 @@ class TaylorBound:
         reach = radius + h * (shift + dist * turn + h * (0.5 * shift * turn))
         return delta, shift, turn, grows, speed, dist + h * shift, reach
 
+    def radius(
+        self, frames: Frames, geometry: FloatArray, line: FloatArray, h: float
+    ) -> FloatArray:
+        """Per vertex and joint (P, n): a bound on the distance to each joint axis over ``[0, h]``.
+
+        The smaller of ``r_b(h)`` (:meth:`curvature`) and ``|P - o_b| + h s_b`` [m].
+        """
+        *_, dist, reach = self._terms(frames, geometry, line, h)
+        out: FloatArray = np.minimum(reach, dist)
+        return out
+
     def curvature(
         self, frames: Frames, geometry: FloatArray, line: FloatArray, h: float
     ) -> FloatArray:
@@ -211,40 +224,6 @@ class TaylorBound:
         third = cubic_reach(alpha, beta, kappa, gamma * bounds[1][:, None] / 3.0, cap)
         out: FloatArray = np.maximum(second, third)
         return out
-
-    def interval(
-        self,
-        ends: tuple[Frames, Frames],
-        geometry: tuple[FloatArray, FloatArray],
-        line: FloatArray,
-        floor: float,
-        h: float,
-    ) -> bool:
-        """Both ends' bounds prove every margin ``>= floor`` between two points ``h`` apart.
-
-        The twin of ``_kernels._taylor_interval``: for every vertex and condition, the
-        stretch proven forward from the first point and the one proven backward from the
-        second (its rate reversed) overlap, with the smaller of the two ends' curvature and
-        jerk bounds over the interval.
-
-        Args:
-            ends: :meth:`frames` at the two points, in path order.
-            geometry: Their margin-geometry rows.
-            line: (n,) ``Δ = q1 - q0`` [rad] of the line.
-            floor: The margin to prove [px].
-            h: The points' distance [fraction of the line].
-        """
-        curv = np.minimum(
-            self.curvature(ends[0], geometry[0], line, h),
-            self.curvature(ends[1], geometry[1], line, h),
-        )
-        jerk = np.minimum(
-            self.jerk(ends[0], geometry[0], line, h, curv),
-            self.jerk(ends[1], geometry[1], line, h, curv),
-        )
-        forward = self._reach(self.conditions(ends[0], line, floor), (curv, jerk), h)
-        backward = self._reach(self.conditions(ends[1], line, floor), (curv, jerk), h, True)
-        return bool(np.all(TAYLOR_SAFETY * (forward + backward) >= h))
 
     def step(
         self, frames: Frames, geometry: FloatArray, line: FloatArray, floor: float, rest: float
