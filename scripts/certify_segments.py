@@ -1,9 +1,9 @@
 """Certificates of random segments against a dense check (issue 15's checks).
 
 Over ``--count`` random segments (A465 and UR5, every certifiable interpolation, a box
-0.3-0.9 m in front of the camera, 0.001-0.25 rad per joint; :func:`visway.testing.
-check_random_segment`): a certified segment must have no violation at 1,000 evenly spaced
-instants (and no dense margin below its certified margin), the measured fall of the margin
+0.3-0.9 m in front of the camera, 0.001-0.25 rad per joint or ``--spread``; :func:`visway.testing.
+check_random_segment`): a certified segment must have no violation at 1,000 (``--dense``) evenly
+spaced instants (and no dense margin below its certified margin), the measured fall of the margin
 must never exceed the bound's (the largest ratio is printed), and the share of segments that
 the dense check finds visible with at least 5 px that the certificate certifies is printed.
 Run: ``python scripts/certify_segments.py --count 10000``.
@@ -34,6 +34,8 @@ def main() -> None:
         default=500,
         help="cartesian_linear segments on top (IK at every instant: about 0.3 s each)",
     )
+    parser.add_argument("--spread", type=float, default=0.25, help="largest offset per joint [rad]")
+    parser.add_argument("--dense", type=int, default=1000, help="instants of the dense check")
     args = parser.parse_args()
     robots = {"a465": Robot.a465(), "ur5": Robot.from_name("ur5")}
     names = sorted(CERTIFIABLE_INTERPOLATIONS - {"cartesian_linear"})
@@ -46,7 +48,7 @@ def main() -> None:
     for k, name in enumerate(jobs):
         robot = robots["a465" if k % 2 == 0 else "ur5"]
         try:
-            rows.append(check_random_segment(rng, robot, name))
+            rows.append(check_random_segment(rng, robot, name, args.dense, args.spread))
         except InterpolationError:  # the Cartesian line leaves the workspace or changes branch
             skipped += 1
     wrong = [r for r in rows if r.certified and r.dense_min_px < r.certified_margin_px - 1e-9]
@@ -67,7 +69,7 @@ def main() -> None:
         f"{len(ratios)} segments): {max(ratios):.4f}"
     )
     print(
-        f"visible with >= 5 px at 1,000 instants: {len(clear)}, certified: "
+        f"visible with >= 5 px at {args.dense} instants: {len(clear)}, certified: "
         f"{len(certified_clear)} ({100.0 * len(certified_clear) / max(len(clear), 1):.2f} %)"
     )
 

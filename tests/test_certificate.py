@@ -58,6 +58,26 @@ def test_a_certified_segment_has_no_violation_at_1000_instants(
         assert row.certified
 
 
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    robot_name=st.sampled_from(["a465", "ur5"]),
+    interpolation=st.sampled_from(JOINT_SPACE),
+)
+def test_a_certified_long_segment_has_no_violation_at_5000_instants(
+    seed: int, robot_name: str, interpolation: str
+) -> None:
+    """Up to 1.5 rad per joint, where the series bound takes long steps (the script's
+    ``--spread 1.5 --dense 5000``: 40,000 segments in docs/guarantees.md)."""
+    rng = np.random.default_rng(seed)
+    row = check_random_segment(rng, _robot(robot_name), interpolation, 5000, 1.5)
+    if row.certified:
+        assert row.dense_min_px >= row.certified_margin_px - 1e-9
+        assert row.dense_min_px >= 0.0
+    if row.dense_min_px >= 5.0:
+        assert row.certified
+
+
 @pytest.mark.slow
 def test_ten_thousand_random_segments() -> None:
     """10,000 segments (A465 and UR5, the joint-space interpolations), as in the script."""

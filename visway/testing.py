@@ -257,16 +257,23 @@ class SegmentCheck(NamedTuple):
     rate_ratio: float
 
 
-def random_segment_checker(rng: np.random.Generator, robot: Robot) -> tuple[Any, FloatArray]:
+def random_segment_checker(
+    rng: np.random.Generator, robot: Robot, spread: float = 0.25
+) -> tuple[Any, FloatArray]:
     """A random checker (a box 0.3-0.9 m in front of the camera, 3.5-12 mm lens) and segment.
+
+    Args:
+        rng: The random generator.
+        robot: The arm.
+        spread: The largest offset per joint [rad].
 
     Returns:
         The :class:`~visway.vision.visibility.VisibilityChecker` and (2, n) joints: a random
-        start and a random offset of up to 0.001-0.25 rad per joint, within the limits.
+        start and a random offset of up to 0.001-``spread`` rad per joint, within the limits.
     """
     lo, hi = robot.limits.lower, robot.limits.upper
     q0 = rng.uniform(np.maximum(lo, -2.0), np.minimum(hi, 2.0))
-    scale = rng.uniform(0.001, 0.25)
+    scale = rng.uniform(0.001, spread)
     q1 = np.clip(q0 + rng.uniform(-scale, scale, robot.dof), lo, hi)
     cam = robot.camera_pose(q0)
     obj = np.eye(4)
@@ -299,10 +306,17 @@ def random_corner_checker(
 
 
 def check_random_segment(
-    rng: np.random.Generator, robot: Robot, interpolation: str, dense: int = 1000
+    rng: np.random.Generator,
+    robot: Robot,
+    interpolation: str,
+    dense: int = 1000,
+    spread: float = 0.25,
 ) -> SegmentCheck:
-    """Certify one random segment (:func:`random_segment_checker`) and check it densely."""
-    checker, wp = random_segment_checker(rng, robot)
+    """Certify one random segment (:func:`random_segment_checker`) and check it densely.
+
+    ``dense`` evenly spaced instants; ``spread`` the largest offset per joint [rad].
+    """
+    checker, wp = random_segment_checker(rng, robot, spread)
     interp = make_interpolator(interpolation, robot)
     margin = motion_margin(checker, interp, wp, robot.limits, checker.camera.fps)
     cert = certificate_from(margin)
