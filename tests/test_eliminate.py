@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from visway.io.scenario import load_scenario
+from visway.planning.budget import clock
 from visway.planning.edges import EdgeChecker
 from visway.planning.options import PlannerOptions
 from visway.planning.planner import plan
@@ -43,7 +43,7 @@ def test_elimination_brings_a_long_joint_sequential_plan_down(
 ) -> None:
     task, waypoints = frozen
     assert waypoints.shape[0] - 2 >= 10
-    fewer = eliminate_waypoints(waypoints, _edges(task), time.perf_counter() + 60.0)
+    fewer = eliminate_waypoints(waypoints, _edges(task), clock() + 60.0)
     assert fewer is not None
     assert fewer.shape[0] - 2 <= 5  # measured: 14 -> 4
     np.testing.assert_array_equal(fewer[0], waypoints[0])
@@ -73,9 +73,9 @@ def test_elimination_at_the_deadline_returns_nothing_or_a_proven_plan(
 ) -> None:
     task, waypoints = frozen
     edges = _edges(task)
-    assert eliminate_waypoints(waypoints, edges, time.perf_counter() - 1.0) is None
+    assert eliminate_waypoints(waypoints, edges, clock() - 1.0) is None
     for budget in (0.05, 0.2):
-        fewer = eliminate_waypoints(waypoints, edges, time.perf_counter() + budget)
+        fewer = eliminate_waypoints(waypoints, edges, clock() + budget)
         assert fewer is None or (fewer.shape[0] < waypoints.shape[0] and edges.proven_ok(fewer))
 
 
@@ -86,7 +86,7 @@ def test_a_needed_waypoint_is_kept() -> None:
     result = plan(task, PlannerOptions(time_budget_s=60.0))
     assert result.waypoint_count >= 3
     assert not edges.proven_ok(result.waypoints[[0, -1]])
-    fewer = eliminate_waypoints(result.waypoints, edges, time.perf_counter() + 5.0)
+    fewer = eliminate_waypoints(result.waypoints, edges, clock() + 5.0)
     assert fewer is None or (3 <= fewer.shape[0] < result.waypoint_count)
     assert fewer is None or recheck(task, fewer)
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ from visway.io.plan_check import check_plan
 from visway.io.plan_file import load_plan_file, write_plan
 from visway.io.scenario import load_scenario
 from visway.kinematics.robot import Robot
+from visway.planning.budget import clock
 from visway.planning.edges import EdgeChecker
 from visway.planning.options import PlannerOptions
 from visway.planning.planner import plan
@@ -61,17 +61,17 @@ def test_the_optimiser_returns_only_proven_waypoints_or_none() -> None:
     result = plan(
         task, PlannerOptions(time_budget_s=60.0, sampling=SamplingOptions(optimise_time_s=0.0))
     )
-    found = optimise_waypoints([result.waypoints], edges, time.perf_counter() + 60.0, 5)
+    found = optimise_waypoints([result.waypoints], edges, clock() + 60.0, 5)
     assert found is not None
     assert found.shape[0] - 2 < 5
     np.testing.assert_array_equal(found[0], result.waypoints[0])
     np.testing.assert_array_equal(found[-1], result.waypoints[-1])
     assert edges.proven_ok(found)
     # an expired deadline gives nothing, never an unproven plan
-    assert optimise_waypoints([result.waypoints], edges, time.perf_counter() - 1.0, 5) is None
+    assert optimise_waypoints([result.waypoints], edges, clock() - 1.0, 5) is None
     # a path the score does not model (Cartesian) is left alone
     cart = _edges("cartesian_linear")
-    assert optimise_waypoints([result.waypoints], cart, time.perf_counter() + 1.0, 5) is None
+    assert optimise_waypoints([result.waypoints], cart, clock() + 1.0, 5) is None
 
 
 def _penalty_reference(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -16,6 +15,7 @@ from visway.errors import InvalidInputError, NoVisiblePlanError
 from visway.io.plan_check import check_plan
 from visway.io.plan_file import load_plan_file, write_plan
 from visway.io.scenario import load_scenario
+from visway.planning.budget import clock
 from visway.planning.edges import EdgeChecker
 from visway.planning.options import PlannerOptions
 from visway.planning.planner import plan
@@ -127,14 +127,14 @@ def test_sequential_edge_kernel_matches_the_sampled_polyline(
 def test_rounds_find_a_proven_path_that_the_other_searches_miss(task: Task) -> None:
     edges = _edges(task)
     goals = _goals(task)
-    found = rounds_search(task.q_initial, goals, edges, time.perf_counter() + 60.0, seed=0)
+    found = rounds_search(task.q_initial, goals, edges, clock() + 60.0, seed=0)
     assert found is not None
     path, goal = found
     np.testing.assert_array_equal(path[0], task.q_initial)
     np.testing.assert_array_equal(path[-1], goals[goal])
     assert 3 <= path.shape[0] <= 2 + 2 * SamplingOptions().rounds_depth
     assert edges.proven_ok(path)
-    again = rounds_search(task.q_initial, goals, edges, time.perf_counter() + 60.0, seed=0)
+    again = rounds_search(task.q_initial, goals, edges, clock() + 60.0, seed=0)
     assert again is not None
     np.testing.assert_array_equal(again[0], path)  # deterministic for a seed
 
@@ -142,7 +142,7 @@ def test_rounds_find_a_proven_path_that_the_other_searches_miss(task: Task) -> N
 def test_rounds_respect_a_cap_on_inserted_waypoints(task: Task) -> None:
     edges = _edges(task)
     goals = _goals(task)
-    deadline = time.perf_counter() + 60.0
+    deadline = clock() + 60.0
     assert rounds_search(task.q_initial, goals, edges, deadline, 0, most_inserted=0) is None
     found = rounds_search(task.q_initial, goals, edges, deadline, 0, most_inserted=2)
     assert found is None or found[0].shape[0] <= 4
@@ -157,7 +157,7 @@ def test_rounds_respect_a_cap_on_inserted_waypoints(task: Task) -> None:
 def test_rounds_do_nothing_for_a_controller_that_moves_all_joints(task: Task) -> None:
     straight = replace(task, interpolation="joint_linear")
     edges = _edges(straight)
-    assert rounds_search(task.q_initial, _goals(task), edges, time.perf_counter() + 5, 0) is None
+    assert rounds_search(task.q_initial, _goals(task), edges, clock() + 5, 0) is None
 
 
 def test_the_planner_plans_the_task_through_the_rounds(task: Task, tmp_path: Path) -> None:

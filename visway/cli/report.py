@@ -52,6 +52,14 @@ def _how(plan: Plan) -> str:
     return f" over the whole motion ({how}; {m.instants} instants, tolerance {m.tolerance_px:g} px)"
 
 
+def _compiling(plan: Plan) -> str:
+    """The part of the planning time spent compiling kernels (an empty Numba cache)."""
+    seconds = float(plan.extra.get("compile_s", 0.0))
+    if seconds < 0.05:
+        return ""
+    return f" (of which {seconds:.1f} s compiling kernels, once: they are cached)"
+
+
 def plan_summary(plan: Plan) -> str:
     """A few lines describing the chosen motion."""
     lines = [
@@ -71,7 +79,7 @@ def plan_summary(plan: Plan) -> str:
             how += f", waypoints moved ({moved} inserted -> {plan.waypoint_count - 2})"
         lines.append(
             f"  strategy: {plan.strategy}{how}; tried {tried}; seed {plan.seed}, "
-            f"planning time {plan.planning_time_s * 1e3:.0f} ms"
+            f"planning time {plan.planning_time_s * 1e3:.0f} ms{_compiling(plan)}"
         )
     if plan.ibvs is not None:
         ib = plan.ibvs

@@ -172,6 +172,7 @@ def plan_to_dict(
         "time_s": _num(plan.planning_time_s),
         "search": plan.extra.get("search"),
         "optimised_from": plan.extra.get("optimised_from"),
+        "compile_s": _num(plan.extra.get("compile_s", 0.0)),
     }
     if plan.ibvs is not None:
         ib = plan.ibvs

@@ -78,7 +78,15 @@ KNOWN_KEYS: dict[str, tuple[str, ...]] = {
     "camera": ("cx", "cy", "fps", "fx", "fy", "height", "margin_px", "near_m", "width"),
     "target": ("boxes", "object_in_base"),
     "samples": ("q", "t"),
-    "planning": ("attempts", "optimised_from", "search", "seed", "strategy", "time_s"),
+    "planning": (
+        "attempts",
+        "compile_s",
+        "optimised_from",
+        "search",
+        "seed",
+        "strategy",
+        "time_s",
+    ),
     "margin": (
         "checked_min_margin_px",
         "instants",

@@ -36,7 +36,8 @@ class PlannerOptions:
             ``constrained_ibvs`` (IBVS as a QP with joint-limit and image constraints) and
             ``sampling`` (informed waypoints, then RRT-Connect).
         time_budget_s: Wall time [s] the strategies after ``direct`` may take together
-            (0.01 to 3,600); the sampling search stops when it runs out.
+            (0.01 to 3,600), less the time Numba spends compiling kernels
+            (:mod:`visway.planning.budget`); the sampling search stops when it runs out.
         seed: Seed of the randomised strategies (a non-negative integer).
         shorten: Shorten every waypoint plan to the fewest waypoints the controller connects
             visibly (then the shortest joint distance among those). The paper's built-in

@@ -11,6 +11,7 @@ import numpy as np
 
 from visway.errors import CertificationError, NoVisiblePlanError
 from visway.planning.blends import certify_corners
+from visway.planning.budget import clock, compile_seconds
 from visway.planning.certificate import certificate_from
 from visway.planning.edges import EdgeChecker
 from visway.planning.linear_blends import certify_linear_corners
@@ -163,7 +164,10 @@ def plan(
     if options.uncertainty is not None:
         reduction = task_reduction(task, options.uncertainty)
         task = robust_task(task, reduction)
+    compiled = compile_seconds()
     result = replace(_plan(task, options, progress), uncertainty=reduction)
+    compiled = compile_seconds() - compiled  # a cold Numba cache: outside the budget
+    result = replace(result, extra={**result.extra, "compile_s": compiled})
     if result.margin is not None:  # every strategy returns its established margin
         certificate = certificate_from(result.margin, reduction)
         if options.certify:
@@ -240,16 +244,16 @@ def _plan(task: Task, options: PlannerOptions, progress: Callable[[str], None] |
     if not options.use_waypoints or not later or not any(c.within_limits for c in candidates):
         _fail(candidates, attempts)
     edges = EdgeChecker(checker, interpolator, robot.limits, camera.fps, options.motion)
-    deadline = time.perf_counter() + options.time_budget_s
+    deadline = clock() + options.time_budget_s  # compiling kernels is not searching
     for name in later:
         t0 = time.perf_counter()
-        if t0 > deadline:
+        if clock() > deadline:
             attempts.append(StrategyAttempt(name, "time_budget_exhausted", "not started", 0.0))
             continue
         if progress is not None:
             last = attempts[-1] if attempts else None
             after = f" ({last.strategy}: {last.outcome})" if last else ""
-            progress(f"trying {name}{after}, {deadline - t0:.1f} s of the budget left")
+            progress(f"trying {name}{after}, {deadline - clock():.1f} s of the budget left")
         try:
             if name == "sampling":
                 result = sampling_plan(task, candidates, edges, options, deadline)

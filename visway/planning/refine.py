@@ -21,13 +21,13 @@ the Cartesian interpolation is not optimised here.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 
 import numpy as np
 from scipy.optimize import minimize
 from threadpoolctl import ThreadpoolController
 
+from visway.planning.budget import clock
 from visway.planning.edges import EdgeChecker
 from visway.typing import FloatArray, IntArray
 
@@ -76,7 +76,7 @@ class _Problem:
 
     def objective(self, x: FloatArray) -> tuple[float, FloatArray]:
         """The penalty and its gradient; ``_ClearedError`` at zero, TimeoutError at the deadline."""
-        if time.perf_counter() > self.deadline:
+        if clock() > self.deadline:
             raise TimeoutError
         value, grad = self.edges.checker.path_penalty(
             self.waypoints(x), self.order, self.per_leg, self.edges.floor_px + _WANT_EXTRA_PX
@@ -151,7 +151,7 @@ def optimise_waypoints(
             and the plan's waypoints); their states seed the search, the first's start and
             goal are kept exactly.
         edges: The task's edge checker.
-        deadline: ``time.perf_counter()`` value at which to stop.
+        deadline: :func:`~visway.planning.budget.clock` value at which to stop.
         fewer_than: Only plans with fewer inserted waypoints than this are looked for.
         seed: Seed of the restarts' perturbations.
         max_inserted: Most inserted waypoints tried.
@@ -241,7 +241,7 @@ def eliminate_waypoints(
     Args:
         waypoints: (M, n) waypoints [rad] of a visible plan, start and goal included.
         edges: The task's edge checker.
-        deadline: ``time.perf_counter()`` value at which to stop.
+        deadline: :func:`~visway.planning.budget.clock` value at which to stop.
         evaluations: Penalty evaluations per descent.
 
     Returns:
@@ -254,7 +254,7 @@ def eliminate_waypoints(
     want = edges.floor_px + _WANT_EXTRA_PX
     wp = np.asarray(waypoints, dtype=np.float64)
     best = None
-    while wp.shape[0] > 2 and time.perf_counter() < deadline:
+    while wp.shape[0] > 2 and clock() < deadline:
         scores = sorted(
             (
                 float(

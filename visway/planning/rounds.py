@@ -23,10 +23,10 @@ checked on a grid, the proof covers every instant).
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
+from visway.planning.budget import clock
 from visway.planning.edges import EdgeChecker
 from visway.typing import FloatArray, IntArray
 
@@ -136,7 +136,7 @@ def _grow(
         previous = layers[-1]
         layer = []
         for i in range(width):
-            if time.perf_counter() > deadline:
+            if clock() > deadline:
                 break
             state, path = previous[i % len(previous)]
             nxt = _round(edges, state, toward, order, rng, GREEDY if i % 3 else 0.0)
@@ -164,7 +164,7 @@ def rounds_search(
         goals: (G, n) in-limit goal solutions [rad].
         edges: The task's edge checker; its interpolator must move one joint at a time
             (``edges.sequential_order`` not None).
-        deadline: ``time.perf_counter()`` value at which to stop.
+        deadline: :func:`~visway.planning.budget.clock` value at which to stop.
         seed: Seed of the random moves (same seed, same result unless the deadline cuts in).
         width: States per layer of each tree.
         depth: Layers of each tree (rounds from its root); a path has at most
@@ -192,7 +192,7 @@ def rounds_search(
         found = _join(q0, goal, forward, back, edges, fewest, deadline)
         if found is not None:
             best = (found, g)
-        if time.perf_counter() > deadline or (best is not None and best[0].shape[0] <= 3):
+        if clock() > deadline or (best is not None and best[0].shape[0] <= 3):
             break
     return best
 
@@ -243,7 +243,7 @@ def _join(
                 continue
             gap = np.abs(a_states[ia] - b_states[ib]).sum(axis=1)
             for p in np.argsort(gap, kind="stable")[:PAIRS_PER_LENGTH].tolist():
-                if time.perf_counter() > deadline:
+                if clock() > deadline:
                     return None
                 (a, a_path), (b, b_path) = forward[k][ia[p]], back[rest][ib[p]]
                 if not edges.quick(a, b):

@@ -24,7 +24,6 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
-import time
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -33,6 +32,7 @@ import numpy as np
 from visway._checks import integer_at_least, number_in_range
 from visway.errors import VisWayError
 from visway.geometry import inverse, slerp_rotation
+from visway.planning.budget import clock
 from visway.planning.edges import EdgeChecker
 from visway.planning.rounds import rounds_search
 from visway.planning.task import Task
@@ -144,7 +144,7 @@ def _one_waypoint(
     cost.sort()
     first: dict[int, bool] = {}
     for _, i, k in cost:
-        if time.perf_counter() > deadline:
+        if clock() > deadline:
             return None
         if i not in first:
             first[i] = edges.quick(q0, cands[i])
@@ -177,7 +177,7 @@ def _roadmap(
         heap: list[tuple[int, float, int]] = [(0, 0.0, 0)]
         reached = None
         while heap:
-            if time.perf_counter() > deadline:
+            if clock() > deadline:
                 return None
             hops, dist, a = heapq.heappop(heap)
             if (hops, dist) > best.get(a, (math.inf, math.inf)):
@@ -220,7 +220,7 @@ def _rrt_connect(
     from ompl import geometric as og
     from ompl import util as ou
 
-    budget = deadline - time.perf_counter()
+    budget = deadline - clock()
     if budget <= 0.0:
         return None
     ou.setLogLevel(ou.LOG_NONE)
@@ -269,8 +269,8 @@ def _rrt_connect(
 
 
 def _halfway(deadline: float) -> float:
-    """The ``time.perf_counter()`` value halfway from now to ``deadline``."""
-    now = time.perf_counter()
+    """The :func:`~visway.planning.budget.clock` value halfway from now to ``deadline``."""
+    now = clock()
     return now + 0.5 * max(deadline - now, 0.0)
 
 
@@ -290,7 +290,7 @@ def sampling_search(
         task: The task.
         goals: (G, n) in-limit IK solutions of the goal [rad].
         edges: The task's edge checker.
-        deadline: ``time.perf_counter()`` value at which to stop.
+        deadline: :func:`~visway.planning.budget.clock` value at which to stop.
         seed: Seed of every random draw (and of OMPL's generator): same seed, same result,
             unless the deadline cuts a run short.
         options: Search settings.

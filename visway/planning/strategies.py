@@ -12,12 +12,12 @@ re-check with the reference path passed.
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 
 import numpy as np
 
 from visway.errors import NoVisiblePlanError
+from visway.planning.budget import clock
 from visway.planning.constrained_ibvs import run_constrained_ibvs
 from visway.planning.edges import EdgeChecker
 from visway.planning.ibvs import desired_normalised_points
@@ -176,7 +176,7 @@ def optimised(
     paths = [result.waypoints]
     if result.ibvs is not None and result.ibvs.path is not None:
         paths.insert(0, np.vstack([np.asarray(result.ibvs.path)[:-1], result.waypoints[-1:]]))
-    stop = min(deadline, time.perf_counter() + settings.optimise_time_s)
+    stop = min(deadline, clock() + settings.optimise_time_s)
     fewer = eliminate_waypoints(result.waypoints, edges, stop)
     count = inserted if fewer is None else fewer.shape[0] - 2
     if count > settings.optimise_above:
@@ -275,5 +275,5 @@ def sampling_plan(
 
 
 def remaining(deadline: float) -> float:
-    """Seconds left before ``deadline`` (``time.perf_counter`` based)."""
-    return deadline - time.perf_counter()
+    """Seconds left before ``deadline`` (a :func:`~visway.planning.budget.clock` value)."""
+    return deadline - clock()
