@@ -24,13 +24,13 @@ between two instants (:data:`visway.planning.motion_check.BOUNDED_INTERPOLATIONS
 
 from __future__ import annotations
 
-import time
 from typing import NamedTuple
 
 import numpy as np
 
 from visway.kinematics.chain import JOINT_PRISMATIC, axis_coupling
 from visway.kinematics.limits import JointLimits
+from visway.planning.budget import clock
 from visway.planning.motion_check import BOUNDED_INTERPOLATIONS
 from visway.trajectory import Interpolator
 from visway.typing import FloatArray
@@ -116,17 +116,18 @@ def scene_clearance(
         limits: Joint limits (the interpolator's timing).
         fps: Camera frame rate [1/s]; instants start at 10x.
         max_instants: Most instants to check.
-        max_seconds: Most wall time [s] (distances between triangle-mesh links are slow:
-            12.7 ms per instant for the UR5 in the benchmark cell); beyond it the motion is
-            not proven (``reason="budget"``), which leaves the sampled checks.
+        max_seconds: Most wall time [s], less kernel compilation (distances between
+            triangle-mesh links are slow: 12.7 ms per instant for the UR5 in the benchmark
+            cell); beyond it the motion is not proven (``reason="budget"``), which leaves the
+            sampled checks.
     """
-    stop = time.perf_counter() + max_seconds
+    stop = clock() + max_seconds  # compiling kernels is not checking
     wp = np.asarray(waypoints, dtype=np.float64)
     traj = interpolator.sample(wp, limits, fps * 10.0)
     t, q = list(np.asarray(traj.t, dtype=np.float64)), list(np.asarray(traj.q))
     clearance: list[float] = []
     for qk in q:
-        if time.perf_counter() > stop:
+        if clock() > stop:
             low = float(min(clearance, default=np.inf))
             return SceneClearance(False, low > 0, low, 0.0, len(clearance), "budget")
         clearance.append(checker.clearance(qk))
@@ -144,7 +145,7 @@ def scene_clearance(
         step = 2.0 * float(radii @ np.abs(q[k + 1] - q[k]))
         if max(clearance[k], clearance[k + 1]) > step:
             continue
-        if len(t) >= max_instants or time.perf_counter() > stop:
+        if len(t) >= max_instants or clock() > stop:
             low = float(min(clearance))
             return SceneClearance(False, True, low, t[int(np.argmin(clearance))], len(t), "budget")
         mid = 0.5 * (t[k] + t[k + 1])
