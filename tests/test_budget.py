@@ -104,3 +104,38 @@ def test_the_plan_file_and_the_terminal_say_how_long_compiling_took(
     warm = plan(task, PlannerOptions(strategies=("direct", "sampling")))
     assert warm.extra["compile_s"] == 0.0  # the kernels are compiled by now
     assert "compiling" not in plan_summary(warm)
+
+
+@pytest.mark.parametrize("compiling", [True, False], ids=["compiling", "busy"])
+def test_rrt_connect_stops_on_the_budget_clock(
+    monkeypatch: pytest.MonkeyPatch, compiling: bool
+) -> None:
+    """OMPL's search: 1.5 s in its first edge check spends a 1 s budget only when not compiling."""
+    from visway.planning import sampling
+    from visway.planning.edges import EdgeChecker
+
+    task = load_scenario(SCENARIOS / "needs_sampling_joint_linear.toml").task
+    goals = task.robot.ik_solutions(task.pose_chain().flange_in_base_desired)
+    goals = goals[[task.robot.limits.within(g) for g in goals]]
+    edges = EdgeChecker(task.checker(), task.interpolator(), task.robot.limits, task.camera.fps)
+    quick = EdgeChecker.quick
+    calls = []
+
+    def first_check_slow(self: EdgeChecker, a: Any, b: Any) -> bool:
+        if not calls and compiling:
+            _compiling(1.5)
+        elif not calls:
+            time.sleep(1.5)
+        calls.append(1)
+        return bool(quick(self, a, b))
+
+    monkeypatch.setattr(EdgeChecker, "quick", first_check_slow)
+    found = sampling._rrt_connect(task.q_initial, goals, edges, clock() + 1.0, 1, 0.5)
+    assert calls  # the search ran its edge checks
+    if compiling:
+        assert found is not None
+        path, goal = found
+        assert path[0] == pytest.approx(task.q_initial)
+        assert path[-1] == pytest.approx(goals[goal])
+    else:
+        assert found is None

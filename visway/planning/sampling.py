@@ -220,8 +220,7 @@ def _rrt_connect(
     from ompl import geometric as og
     from ompl import util as ou
 
-    budget = deadline - clock()
-    if budget <= 0.0:
+    if deadline - clock() <= 0.0:
         return None
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
@@ -259,7 +258,9 @@ def _rrt_connect(
     planner = og.RRTConnect(info)
     planner.setRange(step)
     setup.setPlanner(planner)
-    status = setup.solve(ob.timedPlannerTerminationCondition(budget))
+    # the budget's clock, not OMPL's wall timer: a kernel compiled inside the search (the
+    # edge checks' first call) does not spend it
+    status = setup.solve(ob.PlannerTerminationCondition(lambda: clock() > deadline))
     if status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION or not setup.haveExactSolutionPath():
         return None
     path = np.array([as_q(s) for s in setup.getSolutionPath().getStates()])
