@@ -4,8 +4,10 @@ Plans ``--count`` random A465 tasks (``visway.testing.random_task``, every inter
 with the default options and prints, per strategy that planned (joint-space interpolations
 and ``cartesian_linear`` apart), the median and 95th percentile of the whole ``plan()``
 time (and over all interpolations together), and per interpolation the inserted waypoints
-(mean / p95 / max). Run it on two checkouts in the same session to compare them
-(``PYTHONPATH=<checkout> python scripts/strategy_times.py``). Run:
+(mean / p95 / max). Time Numba spends compiling kernels (a cold cache, the first plans after
+a change of the kernel file) is left out, and its total printed. Run it on two checkouts in
+the same session to compare them (``PYTHONPATH=<checkout> python scripts/strategy_times.py``).
+Run:
 ``python scripts/strategy_times.py --count 1500 --seed 21``.
 """
 
@@ -42,6 +44,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     times: dict[tuple[str, str], list[float]] = collections.defaultdict(list)
     inserted: dict[str, list[int]] = collections.defaultdict(list)
+    compiling = 0.0
     for _ in range(args.count):
         try:
             task = random_task(rng, robot, INTERPOLATIONS)
@@ -53,12 +56,16 @@ def main() -> None:
             result = plan(task, PlannerOptions())
         except (NoVisiblePlanError, VisWayError):
             continue
-        elapsed = time.perf_counter() - t0
+        compiled = float(result.extra.get("compile_s", 0.0))  # a cold kernel cache
+        compiling += compiled
+        elapsed = time.perf_counter() - t0 - compiled
         times[(kind, result.strategy)].append(elapsed)
         times[("all", result.strategy)].append(elapsed)
         if result.strategy != "direct":
             for key in (task.interpolation, "all"):
                 inserted[key].append(result.waypoint_count - 2)
+    if compiling > 0.0:
+        print(f"(kernel compilation left out of the times: {compiling:.1f} s)\n")
     print("| interpolations | strategy | plans | median [ms] | p95 [ms] |")
     print("| --- | --- | --- | --- | --- |")
     for (kind, strategy), values in sorted(times.items()):
