@@ -34,10 +34,10 @@ import math
 
 import numpy as np
 
-from visway._kernels import SERIES_GRID, SERIES_ORDER, TAYLOR_ROUNDS, TAYLOR_SAFETY
+from visway._kernels import SERIES_GRID, SERIES_ORDER, TAYLOR_SAFETY
 from visway.typing import FloatArray
 from visway.vision.camera import Camera
-from visway.vision.taylor_bound import Frames, TaylorBound, cubic_reach
+from visway.vision.taylor_bound import Frames, TaylorBound, cubic_reach, lengthened_step
 
 __all__ = ["SeriesBound", "series_remainder"]
 
@@ -271,13 +271,4 @@ class SeriesBound:
             radius = self.taylor.radius(frames, geometry, line, top)
             return self.bounded(series, series_remainder(radius, line, self.order), floor, top)
 
-        h = at(rest)
-        for _ in range(TAYLOR_ROUNDS):
-            top = min(2.0 * h, rest)
-            if top <= h:
-                break
-            g = at(top)
-            if g <= h:
-                break
-            h = g
-        return h
+        return lengthened_step(at, rest)

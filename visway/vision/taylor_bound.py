@@ -21,6 +21,8 @@ is proven.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 
@@ -31,9 +33,29 @@ from visway.typing import FloatArray
 from visway.vision.camera import Camera
 from visway.vision.margin_bound import joint_axis, prismatic_joints, reference_coupling
 
-__all__ = ["TaylorBound", "cubic_reach"]
+__all__ = ["TaylorBound", "cubic_reach", "lengthened_step"]
 
 Frames = tuple[FloatArray, FloatArray, FloatArray, FloatArray]
+
+
+def lengthened_step(bounded: Callable[[float], float], rest: float) -> float:
+    """A step proven with the bounds over ``rest``, then lengthened in rounds.
+
+    ``bounded(top)`` is the step proven with the bounds taken over ``[0, top]``. After the
+    first over ``rest``, :data:`~visway._kernels.TAYLOR_ROUNDS` rounds take the bounds over
+    twice the step so far and keep a longer step (the kernel's ``_taylor_step`` and
+    ``_series_step``).
+    """
+    h = bounded(rest)
+    for _ in range(TAYLOR_ROUNDS):
+        top = min(2.0 * h, rest)
+        if top <= h:
+            break
+        longer = bounded(top)
+        if longer <= h:
+            break
+        h = longer
+    return h
 
 
 class TaylorBound:
@@ -251,16 +273,7 @@ class TaylorBound:
             reach = self._reach(terms, (curv, jerk), top / TAYLOR_SAFETY)
             return float(min(top, TAYLOR_SAFETY * float(reach.min())))
 
-        h = bounded(rest)
-        for _ in range(TAYLOR_ROUNDS):
-            top = min(2.0 * h, rest)
-            if top <= h:
-                break
-            g = bounded(top)
-            if g <= h:
-                break
-            h = g
-        return h
+        return lengthened_step(bounded, rest)
 
 
 def quadratic_roots(alpha: FloatArray, beta: FloatArray, c: FloatArray) -> FloatArray:
