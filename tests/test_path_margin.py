@@ -217,3 +217,30 @@ def test_long_walks_agree_with_the_twin(name: str, tolerance: float) -> None:
     np.testing.assert_allclose(kernel.segment_min_px, twin.segment_min_px, rtol=1e-9, atol=1e-7)
     assert kernel.min_margin_px == pytest.approx(twin.min_margin_px, abs=1e-7)
     assert kernel.checked_min_margin_px - kernel.min_margin_px <= tolerance + 1e-9
+
+
+def test_a_valley_probe_inside_its_step_splits_the_interval(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """paper_experiment_1's one segment, resolved: the first pass's valley probe lies well
+    inside the first step, so it splits that interval and the second pass proves both sides
+    of the valley from their ends: 4 points (the twin with the split turned off needs 5, one
+    more walk), and the same established margin either way (both are proofs at one floor)."""
+    from visway.io.scenario import load_scenario
+    from visway.planning import path_margin
+    from visway.planning.planner import plan
+
+    task = load_scenario("paper_experiment_1").task
+    checker = task.checker()
+    ref = ReferenceBounds(task.robot, checker.camera, checker.points_in_base)
+    args = (task.interpolator(), plan(task).waypoints, task.robot.limits, task.camera.fps)
+    kernel = motion_margin(checker, *args)
+    split = motion_margin(ref, *args)
+    monkeypatch.setattr(path_margin, "PROBE_SPLIT", 2.0)  # no probe splits its step
+    whole = motion_margin(ref, *args)
+    assert kernel.instants == split.instants == 4
+    assert whole.instants == 5
+    assert int(split.segment_steps[0]) == 3  # start - probe - step end - segment end
+    assert split.min_margin_px == pytest.approx(whole.min_margin_px, abs=1e-9)
+    assert kernel.min_margin_px == pytest.approx(split.min_margin_px, abs=1e-7)
+    assert kernel.checked_min_margin_px - kernel.min_margin_px <= 0.5 + 1e-9

@@ -2572,21 +2572,25 @@ def _series_interval(pts, a, b, j, h, floor, points, cam, waypoints, coupling, s
     For every vertex and condition, the stretch proven forward from ``a`` and the one
     proven backward from ``b`` (its series in ``-h``) overlap: ``reach_a + reach_b >= h``
     (:data:`TAYLOR_SAFETY` short); a side whose terms at their worst over the whole
-    interval stay ``>= 0`` covers it alone.
+    interval stay ``>= 0`` covers it alone. The first end's series is tried alone first
+    (:func:`_series_bounded` over the whole interval): where it covers it, so does the pair
+    (the same verdict), and the second end's series is not computed.
     """
     n = waypoints.shape[1]
     frames_at = pts.shape[1] - 12 - 6 * n
     sa = _series_of(pts, a, j, points, waypoints, sw, -1)
-    sb = _series_of(pts, b, j, points, waypoints, sw, sa)
     _travel(waypoints[j], waypoints[j + 1], coupling, work[0], work[1], work[2])
     weight = sw[3]
     _series_weights(waypoints, j, weight)
     pa = sw[4][sa]
-    pb = sw[4][sb]
     ga = pts[a, 2 + n : frames_at]
-    gb = pts[b, 2 + n : frames_at]
     P = pa.shape[0]
     cap = h / TAYLOR_SAFETY
+    if _series_bounded(pa, ga, weight, work[1], work[2], cam, floor, h) >= h:
+        return True  # the first end's series alone covers the interval: so do both ends'
+    sb = _series_of(pts, b, j, points, waypoints, sw, sa)
+    pb = sw[4][sb]
+    gb = pts[b, 2 + n : frames_at]
     for v in range(P):
         rem_a = _series_remainder(ga, v, P, weight, work[1], work[2], h)
         rem_b = _series_remainder(gb, v, P, weight, work[1], work[2], h)
@@ -2835,6 +2839,18 @@ def _add_point(pts, count, j, x, chain, points, cam, waypoints, move_start, move
     return _point_geometry(pts, count, chain, points, cam, geo_work)
 
 
+#: A valley probe splits its step's interval when it lies at least this share of the step
+#: from either end (a valley near an end is proven with the whole step; one inside is not).
+PROBE_SPLIT = 0.25
+
+
+@njit(cache=CACHE, inline="always")
+def _splits(xa, xp, xb):
+    """The probe at ``xp`` splits the step ``[xa, xb]`` (:data:`PROBE_SPLIT`)."""
+    edge = PROBE_SPLIT * (xb - xa)
+    return xp - xa >= edge and xb - xp >= edge
+
+
 @njit(cache=CACHE, inline="always")
 def _add_interval(iv, ni, pts, a, b, j, xa, xb, n, types, coupling, near, work, proven):
     """Interval row ``ni`` of ``iv`` (grown as needed): ends, segment, parameters, bound, fall."""
@@ -2878,7 +2894,8 @@ def advance_margin(
     smallest checked margin so far). With ``resolve_minimum``, every interval whose bound
     (``min(max(from either end), end margins)``) then lies below ``checked - tolerance`` is
     walked again with that floor (keeping the first bound if the walk's is lower: both hold),
-    so the result is within ``tolerance`` of the minimum. A
+    so the result is within ``tolerance`` of the minimum; a first-pass valley probe well
+    inside its step (:func:`_splits`) splits that step's interval there. A
     checked margin below zero stops the walks (the rest of each segment is one interval);
     so does ``max_instants`` (the segments left are incomplete).
 
@@ -2993,6 +3010,8 @@ def advance_margin(
             while True:
                 b = end
                 xb = xe
+                probe = -1
+                xp = 0.0
                 proven = -np.inf
                 floor = checked - tolerance if phase == 1 else min(checked - tolerance, 0.0)
                 if not (checked >= 0.0):
@@ -3012,6 +3031,8 @@ def advance_margin(
                         # (within twice the step), so the floor follows the minimum down
                         hv, mv = _series_valley(sw[4][slot], cam, min(2.0 * step, xe - xa))
                         if hv > 0.0 and mv < checked - tolerance:
+                            probe = count
+                            xp = xa + hv
                             pts = _reserve(pts, count, 1)
                             m = _add_point(
                                 pts,
@@ -3052,6 +3073,15 @@ def advance_margin(
                             worst_point = b
                     elif b == end:
                         xb = xe
+                if phase == 0 and probe >= 0 and _splits(xa, xp, xb):
+                    # the probe inside the step splits its interval (both halves carry the
+                    # step's floor), so the second pass can prove each side of the valley
+                    out = _add_interval(
+                        out, no, pts, a, probe, j, xa, xp, n, types, coupling, near, work, proven
+                    )
+                    no += 1
+                    a = probe
+                    xa = xp
                 out = _add_interval(
                     out, no, pts, a, b, j, xa, xb, n, types, coupling, near, work, proven
                 )

@@ -70,6 +70,8 @@ MARGIN_BLOCK: Final[int]
 PATH_SHORTEST: Final[float]
 #: Bisections of one advancement step (advance_margin).
 PATH_BISECTIONS: Final[int]
+#: A valley probe splits its step's interval at least this share of the step from either end.
+PROBE_SPLIT: Final[float]
 #: The Taylor step is taken this much short of the bound's root (advance_margin).
 TAYLOR_SAFETY: Final[float]
 #: Rounds of the Taylor step (advance_margin).

@@ -140,15 +140,15 @@ class Certificate(NamedTuple):
         }
 
 
-def _failed(margin: MotionMargin, j: int) -> str | None:
-    if margin.method != "bound":
+def _failed(bound: bool, value: float, complete: bool) -> str | None:
+    """The bound that failed in a segment of margin ``value`` [px], or None (certified)."""
+    if not bound:
         return "sampled_only"
-    value = float(margin.segment_min_px[j])
     if value == -math.inf:
         return "near_plane"
     if not value >= 0.0:
         return "image_border"
-    if not bool(margin.segment_complete[j]):
+    if not complete:
         return "instant_limit"
     return None
 
@@ -165,10 +165,14 @@ def certificate_from(
     """
     segments = []
     steps = margin.segment_steps.tolist()
+    done = margin.segment_complete.tolist()
+    bound = margin.method == "bound"
+    certified = bool(margin.complete)
     for j, value in enumerate(margin.segment_min_px.tolist()):
-        failed = _failed(margin, j)
-        segments.append(SegmentCertificate(j, failed is None, float(value), int(steps[j]), failed))
-    certified = bool(segments) and all(s.certified for s in segments) and margin.complete
+        failed = _failed(bound, value, done[j])
+        certified = certified and failed is None
+        segments.append(SegmentCertificate(j, failed is None, value, steps[j], failed))
+    certified = certified and bool(segments)
     if margin.method != "bound":
         level = "sampled"
     elif not certified:
@@ -177,13 +181,13 @@ def certificate_from(
         level = "certified_under_uncertainty"
     else:
         level = "certified"
-    return Certificate(
-        method=_METHODS[margin.method],
-        level=level,
-        certified=certified,
-        min_margin_px=margin.min_margin_px,
-        tolerance_px=margin.tolerance_px,
-        instants=margin.instants,
-        segments=tuple(segments),
-        uncertainty=uncertainty,
+    return Certificate(  # by position: the fields in order (a per-motion cost)
+        _METHODS[margin.method],
+        level,
+        certified,
+        margin.min_margin_px,
+        margin.tolerance_px,
+        margin.instants,
+        tuple(segments),
+        uncertainty,
     )

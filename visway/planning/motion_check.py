@@ -67,6 +67,8 @@ CERTIFIABLE_INTERPOLATIONS = BOUNDED_INTERPOLATIONS | CARTESIAN_INTERPOLATIONS
 IK_SLACK_M = 1e-8
 #: How a margin was established (recorded in plan files).
 MARGIN_METHODS = ("bound", "refined_sampling")
+#: The options when none are given (a frozen value, made once: it validates its fields).
+_DEFAULT_OPTIONS = MotionCheckOptions()
 
 
 def motion_margin(
@@ -92,7 +94,7 @@ def motion_margin(
     Returns:
         The established margin.
     """
-    opts = options or MotionCheckOptions()
+    opts = options or _DEFAULT_OPTIONS
     validate_fps(fps)
     fast = path_margin(bounds, interpolator, waypoints, limits, opts)
     if fast is not None:

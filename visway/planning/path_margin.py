@@ -22,7 +22,10 @@ The floor is the smallest checked margin less the tolerance, and at most zero: t
 pass is the yes/no certificate (``resolve_minimum=False``). To resolve the minimum, every
 interval whose bound then lies below the smallest checked margin less the tolerance is
 walked again with that floor (an interval keeps its first bound if the second walk's is
-lower: both are proofs). A checked margin below zero ends the walks. On a
+lower: both are proofs); in the first pass, a valley probe well inside its step (the point
+checked where the series puts the smallest margin) splits the step's interval there, so the
+second pass can prove each side of the valley from its ends. A checked margin below zero
+ends the walks. On a
 :class:`~visway.vision.visibility.VisibilityChecker` without a scene the whole advancement
 is one call of ``_kernels.advance_margin``; :func:`reference_advance` is its plain twin, the
 same walks on any :class:`~visway.planning.motion_types.MarginBounds` (``visway check``
@@ -41,7 +44,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from visway._kernels import PATH_SHORTEST
+from visway._kernels import PATH_SHORTEST, PROBE_SPLIT
 from visway.kinematics.limits import JointLimits
 from visway.planning.motion_types import MarginBounds, MotionCheckOptions, MotionMargin
 from visway.planning.path_walk import Walk
@@ -114,22 +117,23 @@ def path_margin(
             second = TaylorBound.of(bounds.robot, bounds.camera, bounds.points_in_base)
         out = reference_advance(bounds, wp, start, end, spans, refine, second)
     seg, local = out.worst_segment, out.worst_parameter
+    spent = durations.tolist()
     if isinstance(plan, LINE_PLANS):
-        local = _line_time(plan, seg, local, float(durations[seg]))
+        local = _line_time(plan, seg, local, spent[seg])
     begin = 0.0
-    for d in durations.tolist()[:seg]:  # sequentially, as the sampling adds
+    for d in spent[:seg]:  # sequentially, as the sampling adds
         begin = begin + d
-    return MotionMargin(
-        method="bound",
-        min_margin_px=out.min_margin_px,
-        checked_min_margin_px=out.checked_min_margin_px,
-        worst_time_s=begin + local,
-        instants=out.points,
-        tolerance_px=options.tolerance_px,
-        segment_min_px=out.segment_min_px,
-        complete=out.complete,
-        segment_steps=out.segment_steps,
-        segment_complete=out.segment_complete,
+    return MotionMargin(  # by position: the fields of MotionMargin in order (a per-motion cost)
+        "bound",
+        out.min_margin_px,
+        out.checked_min_margin_px,
+        begin + local,
+        out.points,
+        options.tolerance_px,
+        out.segment_min_px,
+        out.complete,
+        out.segment_steps,
+        out.segment_complete,
     )
 
 
@@ -200,7 +204,7 @@ def reference_advance(
             step = xe - xa
             first = len(rows)
             while True:
-                b, xb, proven = end, xe, -np.inf
+                b, xb, proven, probe, xp = end, xe, -np.inf, -1, 0.0
                 floor = walk.floor(phase, tol)
                 if not (walk.checked >= 0.0):
                     pass  # a checked point already loses the target: the rest is one interval
@@ -215,11 +219,14 @@ def reference_advance(
                         # a probe at the series' smallest margin (the kernel's)
                         hv, mv = walk.valley(a, seg, min(2.0 * step, xe - xa))
                         if hv > 0.0 and mv < walk.checked - tol:
-                            walk.add(seg, xa + hv)
+                            probe, xp = walk.add(seg, xa + hv), xa + hv
                     if b == end and xb < xe:
                         b = walk.add(seg, xb)
                     elif b == end:
                         xb = xe
+                if phase == 0 and probe >= 0 and _splits(xa, xp, xb):  # the probe splits it
+                    rows.append(walk.interval(a, probe, seg, xa, xp, proven))
+                    a, xa = probe, xp
                 rows.append(walk.interval(a, b, seg, xa, xb, proven))
                 if b == end:
                     break
@@ -240,6 +247,12 @@ def reference_advance(
         complete,
         S,
     )
+
+
+def _splits(xa: float, xp: float, xb: float) -> bool:
+    """The valley probe at ``xp`` splits the step ``[xa, xb]`` (``_kernels._splits``)."""
+    edge = PROBE_SPLIT * (xb - xa)
+    return xp - xa >= edge and xb - xp >= edge
 
 
 def _summary(
