@@ -110,7 +110,7 @@ def test_convergence_rate_on_joint_limit_cases(joint_limit_cases: list[Case]) ->
     is out of reach or only reachable outside the limits): no method converges there. On
     the reachable ones the rest stall with a joint at its limit (the in-limit solution is
     far away, e.g. joint 6 turned the other way round): a local method's limit. Over seeds
-    0-299 the figures are 24 of 192 and 24 of 34.
+    0-299 the figures are 24 of 192 and 24 of 34 (the same at the gain of 1 and of 2).
     """
     converged = [c for c in joint_limit_cases if c.result.converged]
     reachable = [c for c in joint_limit_cases if c.reachable]
@@ -149,6 +149,21 @@ def test_frozen_tasks_hit_the_limits_with_the_paper_and_converge_constrained(nam
     assert result.converged
     assert task.robot.limits.within(result.path)
     assert task.checker().margins(result.path).min() > 0.0
+
+
+@pytest.mark.parametrize("name", ["ibvs_joint_limit_1", "ibvs_joint_limit_2"])
+def test_the_default_servo_takes_half_the_steps_of_a_unit_gain(name: str) -> None:
+    """gain 2 with dt 0.01: 2 % of the image error removed per step, so about half the
+    iterations of the gain of 1 before (394 and 432 against 790 and 857 here), to the same
+    end: the failing runs that come before the search cost half as much too."""
+    task = load_scenario(Path(__file__).parent / "scenarios" / f"{name}.toml").task
+    args = _args(task)
+    assert ConstrainedIbvsOptions().gain == 2.0
+    fast = run_constrained_ibvs(*args)
+    slow = run_constrained_ibvs(*args, ConstrainedIbvsOptions(gain=1.0))
+    assert fast.converged and slow.converged
+    assert fast.iterations <= 0.55 * slow.iterations
+    assert np.max(np.abs(fast.path[-1] - slow.path[-1])) < SNAP_TOLERANCE_RAD
 
 
 # ----------------------------------------------------------------------------- the QP step
@@ -288,9 +303,10 @@ def test_qp_step_matches_a_plain_slsqp_solution(
     np.testing.assert_allclose(step.dq, ref.dq, atol=1e-6)
     assert step.image_rows == len(ref.keys)
     if ref.keys:  # the barrier's linear margin prediction (finite difference of the projection)
-        pixels, _ = reference_projection(robot, camera, points, (q + step.dq)[None, :])
+        dq = step.dq / options.gain  # a step of gain 1's size: the rows are the derivative
+        pixels, _ = reference_projection(robot, camera, points, (q + dq)[None, :])
         after = _border_distances(camera, pixels[0])[tuple(np.array(ref.keys).T)]
-        np.testing.assert_allclose(after, ref.margins + ref.rows @ step.dq, atol=0.05)
+        np.testing.assert_allclose(after, ref.margins + ref.rows @ dq, atol=0.05)
 
 
 def test_near_the_goal_the_pose_term_is_on() -> None:
@@ -304,10 +320,14 @@ def test_near_the_goal_the_pose_term_is_on() -> None:
 
 
 def test_unconstrained_step_is_the_papers_step() -> None:
-    """With the constraints out of reach and no damping, the QP step is eqs. (9)-(11)."""
+    """With the constraints out of reach and no damping, the QP step is eqs. (9)-(11)
+    (at the paper's gain and step: the constrained servo's default gain is twice it)."""
     task = load_scenario("paper_experiment_2").task
     robot, camera, points, target, desired, q = _args(task)
+    paper_options = IbvsOptions()
     free = ConstrainedIbvsOptions(
+        gain=paper_options.gain,
+        dt=paper_options.dt,
         joint_influence_rad=1e-9,
         joint_safety_rad=0.0,
         image_influence_px=1e-9,
@@ -317,7 +337,7 @@ def test_unconstrained_step_is_the_papers_step() -> None:
         pose_weight=0.0,
     )
     step = constrained_ibvs_step(robot, camera, points, target, desired, q, free)
-    paper = ibvs_reference_step(robot, points, target, q, IbvsOptions()) - q
+    paper = ibvs_reference_step(robot, points, target, q, paper_options) - q
     np.testing.assert_allclose(step.dq, paper, atol=1e-9)
 
 

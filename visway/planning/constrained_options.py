@@ -42,7 +42,7 @@ class ConstrainedIbvsOptions:
         pose_blend_px: The pose term fades in linearly below this RMS pixel error [px].
     """
 
-    gain: float = 1.0
+    gain: float = 2.0
     dt: float = 0.01
     max_iterations: int = 5000
     tol_px: float = 0.05
