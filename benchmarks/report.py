@@ -51,14 +51,14 @@ PROFILE_NOTES = {
         "baseline runs the IBVS steps per iteration in NumPy + Pinocchio."
     ),
     "certify": (
-        "Profile (timeit on paper_experiment_1): one kernel call per motion, about 5 us for "
-        "a motion with no step (the dispatch, ~30 buffers, the two waypoints' geometry and "
-        "frames), then about 3 us per point beyond the waypoints (its geometry, the Taylor "
-        "terms, the step, the point looked ahead and the intervals tried from both ends); "
-        "the long segments need 7 and 13 points yes/no, 12 and 17 resolved to 0.5 px. "
-        "Around the call, ~9 us of Python (the interpolator's checked plan ~2.3 us, "
-        "Numba's dispatch ~1 us, the result, the certificate ~2 us). The jerk bound is the "
-        "loosest part of the step: a tighter one would shorten the resolved walks most."
+        "Profile (timeit on paper_experiment_1, 2026-12-25): one kernel call per motion, "
+        "about 5 us for a motion with no step (Numba's dispatch of the eleven arguments and "
+        "the boxed result ~3.8 us, the buffers, the two waypoints' geometry), then the "
+        "series bound's walk: 3 points yes/no (12 us), 4 resolved to 0.5 px (18 us). Around "
+        "the call, ~7 us of Python (the interpolator's checked plan ~2.6 us, the kernel's "
+        "wrapper ~1 us, the certificate ~1.2 us, the result and the worst instant's time). "
+        "The figures move by up to 2x between days on this shared machine: compare the "
+        "ratio to the frame-rate sampling check of the same run."
     ),
     "cold": (
         "Profile: a fresh process spends its time importing Pinocchio, NumPy, SciPy and "
