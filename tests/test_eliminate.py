@@ -12,7 +12,14 @@ from visway.planning.budget import clock
 from visway.planning.edges import EdgeChecker
 from visway.planning.options import PlannerOptions
 from visway.planning.planner import plan
-from visway.planning.refine import _removals, eliminate_waypoints
+from visway.planning.refine import (
+    _PER_LEG,
+    _WINDOW,
+    _local,
+    _removals,
+    _scores,
+    eliminate_waypoints,
+)
 from visway.planning.sampling import SamplingOptions
 from visway.planning.task import Task
 from visway.testing import recheck
@@ -45,7 +52,7 @@ def test_elimination_brings_a_long_joint_sequential_plan_down(
     assert waypoints.shape[0] - 2 >= 10
     fewer = eliminate_waypoints(waypoints, _edges(task), clock() + 60.0)
     assert fewer is not None
-    assert fewer.shape[0] - 2 <= 5  # measured: 14 -> 4
+    assert fewer.shape[0] - 2 <= 5  # measured: 15 -> 3
     np.testing.assert_array_equal(fewer[0], waypoints[0])
     np.testing.assert_array_equal(fewer[-1], waypoints[-1])
     limits = task.robot.limits
@@ -89,6 +96,47 @@ def test_a_needed_waypoint_is_kept() -> None:
     fewer = eliminate_waypoints(result.waypoints, edges, clock() + 5.0)
     assert fewer is None or (3 <= fewer.shape[0] < result.waypoint_count)
     assert fewer is None or recheck(task, fewer)
+
+
+def test_the_leg_scores_order_removals_as_the_whole_plan_penalty_does(
+    frozen: tuple[Task, np.ndarray],
+) -> None:
+    """The twin: the penalty of the plan without each waypoint, one whole plan at a time."""
+    task, waypoints = frozen
+    edges = _edges(task)
+    order, want = edges.sequential_order, edges.floor_px + 3.0
+    assert order is not None
+    scores = _scores(waypoints, edges, order, want)
+    whole = {
+        i: edges.checker.path_penalty(np.delete(waypoints, i, axis=0), order, _PER_LEG, want)[0]
+        for i in range(1, waypoints.shape[0] - 1)
+    }
+    assert [i for _s, i in scores] == sorted(whole, key=lambda i: (whole[i], i))
+    # the whole plan's penalty is an average over its samples; a leg's over its own
+    leg = order.shape[0] * _PER_LEG
+    total = [whole[i] * leg * (waypoints.shape[0] - 2) - s * leg for s, i in scores]
+    np.testing.assert_allclose(total, total[0], rtol=1e-9, atol=1e-12)
+    assert max(abs(s) for s, _i in scores) > 0.0  # not a trivially flat plan
+
+
+def test_a_removal_is_absorbed_by_its_neighbours_alone(frozen: tuple[Task, np.ndarray]) -> None:
+    task, waypoints = frozen
+    edges = _edges(task)
+    order = edges.sequential_order
+    assert order is not None
+    absorbed = 0
+    for _score, i in _scores(waypoints, edges, order, edges.floor_px + 3.0):
+        trial = np.delete(waypoints, i, axis=0)
+        out = _local(trial, i, edges, order, clock() + 30.0, 300)
+        if out is None:
+            continue
+        absorbed += 1
+        outside = np.ones(trial.shape[0], dtype=bool)
+        outside[max(1, i - _WINDOW) : i + _WINDOW] = False
+        np.testing.assert_array_equal(out[outside], trial[outside])  # only the window moved
+        assert edges.proven_ok(out)
+        assert recheck(task, out)
+    assert absorbed >= waypoints.shape[0] // 2  # measured: 12 of the 15 removals
 
 
 def test_removals_batch_half_of_the_non_neighbouring_best_then_singles() -> None:

@@ -35,6 +35,8 @@ __all__ = ["eliminate_waypoints", "optimise_waypoints"]
 
 #: Samples per leg of the penalty (doubled while the proof rejects a zero-penalty answer).
 _PER_LEG = 12
+#: Inserted waypoints on either side of a removed one that move first to absorb it.
+_WINDOW = 4
 #: Margin above the edge checker's floor the penalty asks of every sample [px].
 _WANT_EXTRA_PX = 3.0
 
@@ -225,18 +227,77 @@ def _removals(scores: list[tuple[float, int]], inserted: int) -> list[list[int]]
     return trials + [[i] for _score, i in scores]
 
 
+def _scores(
+    wp: FloatArray, edges: EdgeChecker, order: IntArray, want: float
+) -> list[tuple[float, int]]:
+    """Every inserted waypoint's removal score, best (lowest) first: ``(score, index)``.
+
+    The penalty is a sum over the legs' samples (divided by their count, the same for every
+    plan of ``M - 1`` waypoints), so the plan without waypoint ``i`` differs from every other
+    such plan only by its merged leg ``i - 1 -> i + 1`` against the two legs it replaces: the
+    score is that difference, which orders the removals as the whole plan's penalty would,
+    from two one-leg evaluations per waypoint instead of one of the whole plan.
+    """
+    legs = [
+        float(edges.checker.path_penalty(wp[h : h + 2], order, _PER_LEG, want)[0])
+        for h in range(wp.shape[0] - 1)
+    ]
+    merged = [
+        float(edges.checker.path_penalty(wp[[i - 1, i + 1]], order, _PER_LEG, want)[0])
+        for i in range(1, wp.shape[0] - 1)
+    ]
+    return sorted((merged[i - 1] - legs[i - 1] - legs[i], i) for i in range(1, wp.shape[0] - 1))
+
+
+def _local(
+    trial: FloatArray,
+    gap: int,
+    edges: EdgeChecker,
+    order: IntArray,
+    deadline: float,
+    evaluations: int,
+) -> FloatArray | None:
+    """``trial`` with the waypoints around ``gap`` moved to absorb a removal, or None.
+
+    ``trial`` lost the waypoint between rows ``gap - 1`` and ``gap``; the ``2 * _WINDOW``
+    inserted waypoints nearest that gap descend with the rest fixed (a small problem: its
+    legs only), and the answer is kept when the proof accepts the whole motion (a segment of
+    these interpolations depends only on its two waypoints, except ``hermite``'s tangents,
+    which the whole motion's proof settles). ``_TIMEOUT`` at the deadline.
+    """
+    lo = max(1, gap - _WINDOW)
+    hi = min(trial.shape[0] - 2, gap + _WINDOW - 1)
+    if hi < lo or hi - lo + 1 >= trial.shape[0] - 2:
+        return None  # the window is the whole plan: the global descent does it
+    sub = trial[lo - 1 : hi + 2]
+    problem = _Problem(sub[0], sub[-1], sub.shape[0] - 2, edges, order, deadline)
+    found = _descend(problem, sub[1:-1].ravel(), evaluations)
+    if found is None or found is _TIMEOUT:
+        return found
+    proven = _proven(problem, found, evaluations)
+    if proven is None:
+        return None
+    out = trial.copy()
+    out[lo : hi + 1] = proven[1:-1]
+    return out if edges.proven_ok(out) else None
+
+
 def eliminate_waypoints(
     waypoints: FloatArray, edges: EdgeChecker, deadline: float, evaluations: int = 300
 ) -> FloatArray | None:
     """Fewer waypoints by continuation: remove some, move the others to absorb them, repeat.
 
     From a visible plan, every inserted waypoint is scored by the penalty of the plan
-    without it; about half of them (the best, not neighbours) are removed at once, else the
-    best single one, and the remaining inserted waypoints descend (L-BFGS-B, as
-    :func:`optimise_waypoints`) from where they are until the penalty is zero and the proof
-    accepts the motion. Starting next to a solution, this reaches counts that a descent
-    from evenly spaced states does not (``joint_sequential`` plans of 20 or more inserted
-    waypoints come down to 4-6). Stops when no removal works or at ``deadline``.
+    without it (:func:`_scores`: the merged leg against the two it replaces); about half of
+    them (the best, not neighbours) are removed at once, else the best single one, and the
+    remaining inserted waypoints descend (L-BFGS-B, as :func:`optimise_waypoints`) from
+    where they are until the penalty is zero and the proof accepts the motion. A single
+    removal from a plan longer than the window is first absorbed by its ``_WINDOW``
+    neighbours on either side alone (:func:`_local`: a problem of their legs only), and by
+    every inserted waypoint when they cannot. Starting next to a solution, this reaches
+    counts that a descent from evenly spaced states does not (``joint_sequential`` plans of
+    20 or more inserted waypoints come down to 4-6). Stops when no removal works or at
+    ``deadline``.
 
     Args:
         waypoints: (M, n) waypoints [rad] of a visible plan, start and goal included.
@@ -255,23 +316,20 @@ def eliminate_waypoints(
     wp = np.asarray(waypoints, dtype=np.float64)
     best = None
     while wp.shape[0] > 2 and clock() < deadline:
-        scores = sorted(
-            (
-                float(
-                    edges.checker.path_penalty(np.delete(wp, i, axis=0), order_arr, _PER_LEG, want)[
-                        0
-                    ]
-                ),
-                i,
-            )
-            for i in range(1, wp.shape[0] - 1)
-        )
+        scores = _scores(wp, edges, order_arr, want)
         for removed in _removals(scores, wp.shape[0] - 2):
             trial = np.delete(wp, removed, axis=0)
             if trial.shape[0] == 2:
                 if edges.proven_ok(trial):
                     return trial
                 continue
+            if len(removed) == 1:  # first the neighbours alone, then every waypoint
+                near = _local(trial, removed[0], edges, order_arr, deadline, evaluations)
+                if near is _TIMEOUT:
+                    return best
+                if near is not None:
+                    wp = best = near
+                    break
             m = trial.shape[0] - 2
             problem = _Problem(trial[0], trial[-1], m, edges, order_arr, deadline)
             found = _descend(problem, trial[1:-1].ravel(), evaluations)
