@@ -292,9 +292,9 @@ def eliminate_waypoints(
     them (the best, not neighbours) are removed at once, else the best single one, and the
     remaining inserted waypoints descend (L-BFGS-B, as :func:`optimise_waypoints`) from
     where they are until the penalty is zero and the proof accepts the motion. A single
-    removal from a plan longer than the window is first absorbed by its ``_WINDOW``
-    neighbours on either side alone (:func:`_local`: a problem of their legs only), and by
-    every inserted waypoint when they cannot. Starting next to a solution, this reaches
+    removal is first absorbed by its (at most) ``_WINDOW`` neighbours on either side alone
+    when those are not every inserted waypoint (:func:`_local`: a problem of their legs
+    only), and by every inserted waypoint when they cannot. Starting next to a solution, this reaches
     counts that a descent from evenly spaced states does not (``joint_sequential`` plans of
     20 or more inserted waypoints come down to 4-6). Stops when no removal works or at
     ``deadline``.
