@@ -294,10 +294,10 @@ def eliminate_waypoints(
     where they are until the penalty is zero and the proof accepts the motion. A single
     removal is first absorbed by its (at most) ``_WINDOW`` neighbours on either side alone
     when those are not every inserted waypoint (:func:`_local`: a problem of their legs
-    only), and by every inserted waypoint when they cannot. Starting next to a solution, this reaches
-    counts that a descent from evenly spaced states does not (``joint_sequential`` plans of
-    20 or more inserted waypoints come down to 4-6). Stops when no removal works or at
-    ``deadline``.
+    only), and by every inserted waypoint when they cannot. Starting next to a solution,
+    this reaches counts that a descent from evenly spaced states does not
+    (``joint_sequential`` plans of 20 or more inserted waypoints come down to 4-6). Stops
+    when no removal works or at ``deadline``.
 
     Args:
         waypoints: (M, n) waypoints [rad] of a visible plan, start and goal included.
