@@ -249,6 +249,21 @@ def _scores(
     return sorted((merged[i - 1] - legs[i - 1] - legs[i], i) for i in range(1, wp.shape[0] - 1))
 
 
+def _absorbed(
+    waypoints: FloatArray, edges: EdgeChecker, order: IntArray, deadline: float, evaluations: int
+) -> FloatArray | None:
+    """``waypoints`` with their inserted ones moved (ends fixed) until proven, or None.
+
+    The descent from where they are, then the proof (:func:`_proven`); ``_TIMEOUT`` at the
+    deadline.
+    """
+    problem = _Problem(waypoints[0], waypoints[-1], waypoints.shape[0] - 2, edges, order, deadline)
+    found = _descend(problem, waypoints[1:-1].ravel(), evaluations)
+    if found is None or found is _TIMEOUT:
+        return found
+    return _proven(problem, found, evaluations)
+
+
 def _local(
     trial: FloatArray,
     gap: int,
@@ -259,24 +274,20 @@ def _local(
 ) -> FloatArray | None:
     """``trial`` with the waypoints around ``gap`` moved to absorb a removal, or None.
 
-    ``trial`` lost the waypoint between rows ``gap - 1`` and ``gap``; the ``2 * _WINDOW``
-    inserted waypoints nearest that gap descend with the rest fixed (a small problem: its
-    legs only), and the answer is kept when the proof accepts the whole motion (a segment of
-    these interpolations depends only on its two waypoints, except ``hermite``'s tangents,
-    which the whole motion's proof settles). ``_TIMEOUT`` at the deadline.
+    ``trial`` lost the waypoint between rows ``gap - 1`` and ``gap``; the (at most)
+    ``_WINDOW`` inserted waypoints on either side of that gap descend with the rest fixed (a
+    small problem: their legs only), and the answer is kept when the proof accepts the whole
+    motion (a segment of these interpolations depends only on its two waypoints, except
+    ``hermite``'s tangents, which the whole motion's proof settles). ``_TIMEOUT`` at the
+    deadline.
     """
     lo = max(1, gap - _WINDOW)
     hi = min(trial.shape[0] - 2, gap + _WINDOW - 1)
     if hi < lo or hi - lo + 1 >= trial.shape[0] - 2:
         return None  # the window is the whole plan: the global descent does it
-    sub = trial[lo - 1 : hi + 2]
-    problem = _Problem(sub[0], sub[-1], sub.shape[0] - 2, edges, order, deadline)
-    found = _descend(problem, sub[1:-1].ravel(), evaluations)
-    if found is None or found is _TIMEOUT:
-        return found
-    proven = _proven(problem, found, evaluations)
-    if proven is None:
-        return None
+    proven = _absorbed(trial[lo - 1 : hi + 2], edges, order, deadline, evaluations)
+    if proven is None or proven is _TIMEOUT:
+        return proven
     out = trial.copy()
     out[lo : hi + 1] = proven[1:-1]
     return out if edges.proven_ok(out) else None
@@ -330,14 +341,9 @@ def eliminate_waypoints(
                 if near is not None:
                     wp = best = near
                     break
-            m = trial.shape[0] - 2
-            problem = _Problem(trial[0], trial[-1], m, edges, order_arr, deadline)
-            found = _descend(problem, trial[1:-1].ravel(), evaluations)
-            if found is _TIMEOUT:
+            proven = _absorbed(trial, edges, order_arr, deadline, evaluations)
+            if proven is _TIMEOUT:
                 return best
-            if found is None:
-                continue
-            proven = _proven(problem, found, evaluations)
             if proven is not None:
                 wp = best = proven
                 break
